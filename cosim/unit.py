@@ -1,0 +1,54 @@
+"""The Unit contract: every block of a closed loop (FMU, controller, reference, sensor) is a Unit.
+
+The contract is the FMI co-simulation contract, so a Python unit and an FMU are interchangeable.
+Signals are float64 numpy vectors; ports are named once, at construction, and never change.
+
+Timing, per communication step k (t = k·dt):
+  1. ``output(t, u)`` is called on every unit in feedthrough order, with ``u`` its inputs at t;
+     it returns y(t). A unit with ``feedthrough = False`` must not use ``u`` there.
+  2. ``advance(t, dt, u)`` is called on every unit with the same ``u``; the unit moves its internal
+     state from t to t + dt, holding ``u`` constant (zero-order hold).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Unit:
+    """Base class of the co-simulation blocks.
+
+    Subclasses set ``inputs``/``outputs`` (port names) and ``feedthrough`` and implement
+    :meth:`output` and, if they have state, :meth:`advance` and :meth:`reset`.
+    ``period`` is the unit's sample period in communication steps (1: every step).
+    """
+
+    inputs: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
+    feedthrough: bool = True
+    period: int = 1
+    #: Units of each output port (same order as ``outputs``), "" where dimensionless/unknown.
+    output_units: tuple[str, ...] = ()
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def reset(self, t0: float, dt: float) -> None:
+        """Return to the initial state at time ``t0`` [s] with communication step ``dt`` [s]."""
+
+    def output(self, t: float, u: np.ndarray) -> np.ndarray:
+        """Outputs y(t), shape (len(outputs),), given inputs ``u`` at t, shape (len(inputs),)."""
+        raise NotImplementedError
+
+    def advance(self, t: float, dt: float, u: np.ndarray) -> None:
+        """Move internal state from t to t + dt [s] with inputs ``u`` held constant."""
+
+    def close(self) -> None:
+        """Release external resources (FMU instances, files)."""
+
+    def describe(self) -> dict:
+        """Parameters worth recording in the run metadata (JSON-serializable)."""
+        return {}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"

@@ -1,0 +1,47 @@
+"""Single-link flexible joint (Spong model), seed 001 eq. (1)–(2), section 4.
+
+A link (inertia I, gravity torque MgL sin q) is driven by a rotor (inertia J) through a torsional
+spring of stiffness K:
+
+    T = ½ I q'² + ½ J qm'²,    V = ½ K (q − qm)² + MgL (1 − cos q),
+    Q = [Δ1, u + Δ2].
+
+With I = J = 1 the disturbance torques ``delta1``, ``delta2`` are seed 001's Δ1, Δ2, which enter
+its eq. (2) as accelerations. Parameters and x(0) = [0.1, 0, 0, 0] are seed 001, section 4.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from fmu_src.lagrange import PlantBuilder, PlantModel
+
+DESCRIPTION = "Single-link flexible joint robot (Spong), seed 001"
+
+
+def build(**options) -> PlantModel:
+    """Derive the plant. No build options."""
+    if options:
+        raise TypeError(f"flexible_joint takes no build options, got {sorted(options)}")
+    b = PlantBuilder("flexible_joint", DESCRIPTION)
+    I = b.parameter("I", 1.0, "kg.m2", "link inertia about the joint axis", positive=True)
+    J = b.parameter("J", 1.0, "kg.m2", "rotor inertia", positive=True)
+    MgL = b.parameter("MgL", 5.0, "N.m", "link mass x gravity x distance to centre of mass",
+                      lower=0.0)
+    K = b.parameter("K", 40.0, "N.m/rad", "joint stiffness", positive=True)
+    q = b.coordinate("q", "rad", "link angle")
+    qm = b.coordinate("qm", "rad", "rotor angle")
+    u = b.input("u", "N.m", "motor torque")
+    d1 = b.disturbance("delta1", "N.m", "disturbance torque on the link")
+    d2 = b.disturbance("delta2", "N.m", "disturbance torque on the rotor")
+
+    b.T = 0.5 * I * q.vel**2 + 0.5 * J * qm.vel**2
+    b.V = 0.5 * K * (q.pos - qm.pos) ** 2 + MgL * (1 - ca.cos(q.pos))
+    b.Q = ca.vertcat(d1, u + d2)
+
+    b.output("q", q.pos, "rad", "link angle")
+    b.output("q_dot", q.vel, "rad/s", "link angular velocity")
+    b.output("qm", qm.pos, "rad", "rotor angle")
+    b.output("qm_dot", qm.vel, "rad/s", "rotor angular velocity")
+    b.solver = {"method": "rk4", "step": 5e-4}
+    return b.derive(initial_state={"q": 0.1})

@@ -1,0 +1,256 @@
+/* Shared instance operations; see fcs_instance.h. */
+#include "fcs_instance.h"
+#include "fcs_solver.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void fcs_log(FcsInstance *inst, FcsStatus status, const char *category, const char *fmt, ...) {
+    char message[1024];
+    va_list ap;
+    if (!inst->log || (status == FCS_OK && !inst->logging_on)) return;
+    va_start(ap, fmt);
+    vsnprintf(message, sizeof message, fmt, ap);
+    va_end(ap);
+    inst->log(inst, status, category, message);
+}
+
+/* Largest work sizes over all generated functions. */
+static void work_sizes(const FcsModel *m, fcs_int *sz_arg, fcs_int *sz_res, fcs_int *sz_iw,
+                       fcs_int *sz_w) {
+    const FcsFunction *fns[] = {&m->rhs, &m->outputs, &m->x0, &m->limits};
+    size_t i;
+    *sz_arg = *sz_res = *sz_iw = *sz_w = 0;
+    for (i = 0; i < sizeof fns / sizeof fns[0]; i++) {
+        fcs_int a = 0, r = 0, iw = 0, w = 0;
+        fns[i]->work(&a, &r, &iw, &w);
+        if (a > *sz_arg) *sz_arg = a;
+        if (r > *sz_res) *sz_res = r;
+        if (iw > *sz_iw) *sz_iw = iw;
+        if (w > *sz_w) *sz_w = w;
+    }
+}
+
+FcsInstance *fcs_instance_new(const char *name, FcsLogFn log, void *env, const void *callbacks,
+                              int logging_on) {
+    const FcsModel *m = &fcs_model;
+    fcs_int sz_arg, sz_res, sz_iw, sz_w;
+    FcsInstance *inst = calloc(1, sizeof *inst);
+    if (!inst) return NULL;
+    inst->model = m;
+    inst->log = log;
+    inst->env = env;
+    inst->callbacks = callbacks;
+    inst->logging_on = logging_on;
+    work_sizes(m, &sz_arg, &sz_res, &sz_iw, &sz_w);
+    inst->name = malloc(strlen(name ? name : "") + 1);
+    inst->values = calloc((size_t)m->n_vars, sizeof(double));
+    inst->x = calloc((size_t)m->nx + 1, sizeof(double));
+    inst->stage = calloc(5 * (size_t)m->nx + 1, sizeof(double));
+    inst->lim = calloc(3 * (size_t)m->nlim + 1, sizeof(double));
+    inst->limit_active = calloc((size_t)m->nlim + 1, 1);
+    inst->arg = calloc((size_t)sz_arg + 1, sizeof(double *));
+    inst->res = calloc((size_t)sz_res + 1, sizeof(double *));
+    inst->iw = calloc((size_t)sz_iw + 1, sizeof(fcs_int));
+    inst->w = calloc((size_t)sz_w + 1, sizeof(double));
+    if (!inst->name || !inst->values || !inst->x || !inst->stage || !inst->lim ||
+        !inst->limit_active || !inst->arg || !inst->res || !inst->iw || !inst->w) {
+        fcs_instance_free(inst);
+        return NULL;
+    }
+    strcpy(inst->name, name ? name : "");
+    fcs_instance_reset(inst);
+    return inst;
+}
+
+void fcs_instance_free(FcsInstance *inst) {
+    if (!inst) return;
+    free(inst->name);
+    free(inst->values);
+    free(inst->x);
+    free(inst->stage);
+    free(inst->lim);
+    free(inst->limit_active);
+    free(inst->arg);
+    free(inst->res);
+    free(inst->iw);
+    free(inst->w);
+    free(inst);
+}
+
+void fcs_instance_reset(FcsInstance *inst) {
+    const FcsModel *m = inst->model;
+    int i;
+    for (i = 0; i < m->n_vars; i++) inst->values[i] = m->variables[i].start;
+    memset(inst->x, 0, (size_t)m->nx * sizeof(double));
+    memset(inst->limit_active, 0, (size_t)m->nlim + 1);
+    inst->time = inst->start_time = 0.0;
+}
+
+/* 1 if `value` is allowed for variable `v`; otherwise logs why and returns 0. */
+static int check_value(FcsInstance *inst, const FcsVariable *v, double value) {
+    if (!isfinite(value)) {
+        fcs_log(inst, FCS_ERROR, "logStatusError", "%s = %g is not a finite number", v->name,
+                value);
+        return 0;
+    }
+    if (v->positive && !(value > 0)) {
+        fcs_log(inst, FCS_ERROR, "logStatusError", "%s = %g must be > 0", v->name, value);
+        return 0;
+    }
+    if (value < v->lower || value > v->upper) {
+        fcs_log(inst, FCS_ERROR, "logStatusError", "%s = %g is outside [%g, %g]", v->name,
+                value, v->lower, v->upper);
+        return 0;
+    }
+    return 1;
+}
+
+static int settable(const FcsVariable *v, FcsSetPhase phase) {
+    switch (v->causality) {
+    case FCS_INPUT: return 1;
+    case FCS_PARAMETER: return phase != FCS_SET_RUNNING || v->variability == FCS_TUNABLE;
+    default: return 0;
+    }
+}
+
+FcsStatus fcs_set_real(FcsInstance *inst, const unsigned int *vr, size_t n, const double *value,
+                       FcsSetPhase phase) {
+    const FcsModel *m = inst->model;
+    size_t i;
+    if (n > 0 && (!vr || !value)) {
+        fcs_log(inst, FCS_ERROR, "logStatusError", "set: null value-reference or value array");
+        return FCS_ERROR;
+    }
+    for (i = 0; i < n; i++) {
+        const FcsVariable *v;
+        if (vr[i] >= (unsigned int)m->n_vars) {
+            fcs_log(inst, FCS_ERROR, "logStatusError", "set: unknown value reference %u",
+                    vr[i]);
+            return FCS_ERROR;
+        }
+        v = &m->variables[vr[i]];
+        if (!settable(v, phase)) {
+            fcs_log(inst, FCS_ERROR, "logStatusError", "set: %s (vr %u) cannot be set %s",
+                    v->name, vr[i],
+                    phase == FCS_SET_RUNNING ? "after initialization" : "by the importer");
+            return FCS_ERROR;
+        }
+        if (!check_value(inst, v, value[i])) return FCS_ERROR;
+        inst->values[vr[i]] = value[i];
+    }
+    return FCS_OK;
+}
+
+FcsStatus fcs_get_real(FcsInstance *inst, const unsigned int *vr, size_t n, double *value) {
+    const FcsModel *m = inst->model;
+    size_t i;
+    if (n > 0 && (!vr || !value)) {
+        fcs_log(inst, FCS_ERROR, "logStatusError", "get: null value-reference or value array");
+        return FCS_ERROR;
+    }
+    for (i = 0; i < n; i++) {
+        if (vr[i] >= (unsigned int)m->n_vars) {
+            fcs_log(inst, FCS_ERROR, "logStatusError", "get: unknown value reference %u",
+                    vr[i]);
+            return FCS_ERROR;
+        }
+        value[i] = vr[i] == 0 ? inst->time : inst->values[vr[i]];
+    }
+    return FCS_OK;
+}
+
+static int eval(FcsInstance *inst, const FcsFunction *fn, const double *a0, const double *a1,
+                const double *a2, double *r0) {
+    inst->arg[0] = a0;
+    inst->arg[1] = a1;
+    inst->arg[2] = a2;
+    inst->res[0] = r0;
+    return fn->eval(inst->arg, inst->res, inst->iw, inst->w, 0);
+}
+
+void fcs_rhs(FcsInstance *inst, const double *x, double *xdot) {
+    const FcsModel *m = inst->model;
+    eval(inst, &m->rhs, x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN, xdot);
+}
+
+/* Outputs, then the physical-range checks. */
+static FcsStatus update_outputs(FcsInstance *inst) {
+    const FcsModel *m = inst->model;
+    FcsStatus status = FCS_OK;
+    int i;
+    for (i = 0; i < m->nx; i++) {
+        if (!isfinite(inst->x[i])) {
+            fcs_log(inst, FCS_ERROR, "logStatusError",
+                    "state %d became %g at t = %g s: the simulation diverged", i, inst->x[i],
+                    inst->time);
+            return FCS_ERROR;
+        }
+    }
+    eval(inst, &m->outputs, inst->x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN,
+         inst->values + FCS_OUT_BEGIN(m));
+    if (m->nlim == 0) return FCS_OK;
+    eval(inst, &m->limits, inst->x, inst->values + FCS_P_BEGIN, NULL, inst->lim);
+    for (i = 0; i < m->nlim; i++) {
+        const FcsLimit *L = &m->limit_info[i];
+        double v = inst->lim[i], lo = inst->lim[m->nlim + i], hi = inst->lim[2 * m->nlim + i];
+        int outside = !(v >= lo && v <= hi);
+        if (outside && L->is_error) {
+            fcs_log(inst, FCS_ERROR, "logStatusError",
+                    "%s = %.9g left its physical range [%.9g, %.9g] at t = %g s (%s)", L->what,
+                    v, lo, hi, inst->time, L->explanation);
+            return FCS_ERROR;
+        }
+        if (outside && !inst->limit_active[i]) {
+            fcs_log(inst, FCS_WARNING, "logStatusWarning",
+                    "%s = %.9g exceeds its range [%.9g, %.9g] at t = %g s (%s)", L->what, v, lo,
+                    hi, inst->time, L->explanation);
+            status = FCS_WARNING;
+        }
+        inst->limit_active[i] = (char)outside;
+    }
+    return status;
+}
+
+FcsStatus fcs_initialize(FcsInstance *inst) {
+    const FcsModel *m = inst->model;
+    int vr;
+    for (vr = FCS_P_BEGIN; vr < FCS_OUT_BEGIN(m); vr++)
+        if (!check_value(inst, &m->variables[vr], inst->values[vr])) return FCS_ERROR;
+    eval(inst, &m->x0, inst->values + FCS_P_BEGIN, NULL, NULL, inst->x);
+    inst->time = inst->start_time;
+    return update_outputs(inst);
+}
+
+FcsStatus fcs_do_step(FcsInstance *inst, double t, double h) {
+    const FcsModel *m = inst->model;
+    double tol = 1e-9 * (fabs(inst->time) > 1.0 ? fabs(inst->time) : 1.0);
+    FcsStatus status;
+    int vr;
+    if (!(h > 0) || !isfinite(h)) {
+        fcs_log(inst, FCS_ERROR, "logStatusError",
+                "doStep: communicationStepSize = %g must be a finite number > 0", h);
+        return FCS_ERROR;
+    }
+    if (fabs(t - inst->time) > tol) {
+        fcs_log(inst, FCS_ERROR, "logStatusError",
+                "doStep: currentCommunicationPoint = %.17g s, but the FMU is at %.17g s", t,
+                inst->time);
+        return FCS_ERROR;
+    }
+    for (vr = FCS_IN_BEGIN(m); vr < FCS_OUT_BEGIN(m); vr++) {
+        if (!isfinite(inst->values[vr])) {
+            fcs_log(inst, FCS_ERROR, "logStatusError", "input %s = %g is not finite",
+                    m->variables[vr].name, inst->values[vr]);
+            return FCS_ERROR;
+        }
+    }
+    status = fcs_integrate(inst, h);
+    if (status > FCS_WARNING) return status;
+    inst->time = t + h;
+    status = update_outputs(inst);
+    return status;
+}

@@ -1,0 +1,72 @@
+/* The interface between the shared FMU runtime and the generated, plant-specific part.
+ *
+ * Every FMU variable is one double in the instance's value array, indexed by its value
+ * reference (vr).  The layout is fixed by the generator:
+ *   vr 0                         time
+ *   [1, 1+np)                    plant parameters p (the CasADi functions' p argument)
+ *   [p_end, p_end+nr)            runtime parameters (solver settings), see FCS_RUNTIME_*
+ *   [in_begin, in_begin+nu)      inputs: controls then disturbances (the u argument)
+ *   [out_begin, out_begin+ny)    outputs y = h(x, u, p)
+ * Nothing in this header or in the generated tables is mutable: all instance data lives in
+ * the instance (see fcs_instance.h). */
+#ifndef FCS_MODEL_H
+#define FCS_MODEL_H
+
+#include <stddef.h>
+
+typedef long long int fcs_int;  /* CasADi's casadi_int */
+
+/* A generated CasADi function: f(arg, res, iw, w, mem) and its work-size query. */
+typedef int (*fcs_eval_fn)(const double **arg, double **res, fcs_int *iw, double *w, int mem);
+typedef int (*fcs_work_fn)(fcs_int *sz_arg, fcs_int *sz_res, fcs_int *sz_iw, fcs_int *sz_w);
+
+typedef struct {
+    fcs_eval_fn eval;
+    fcs_work_fn work;
+} FcsFunction;
+
+typedef enum { FCS_INDEPENDENT, FCS_PARAMETER, FCS_INPUT, FCS_OUTPUT } FcsCausality;
+typedef enum { FCS_FIXED, FCS_TUNABLE, FCS_CONTINUOUS } FcsVariability;
+
+typedef struct {
+    const char *name;
+    FcsCausality causality;
+    FcsVariability variability;
+    double start;
+    double lower;        /* inclusive bound; -HUGE_VAL when none */
+    double upper;        /* inclusive bound; +HUGE_VAL when none */
+    int positive;        /* 1: value must be > 0 */
+} FcsVariable;
+
+/* A physical range lo <= value <= hi, evaluated by FcsModel.limits as rows (value, lo, hi). */
+typedef struct {
+    const char *what;
+    int is_error;        /* 1: leaving the range fails the step; 0: logged warning */
+    const char *explanation;
+} FcsLimit;
+
+/* Runtime parameters, in this order after the plant parameters. */
+enum { FCS_RUNTIME_SOLVER_STEP = 0, FCS_RUNTIME_COUNT = 1 };
+
+typedef struct {
+    const char *identifier;
+    const char *token;
+    int nx, np, nu, ny, nlim;
+    int n_vars;
+    const FcsVariable *variables;       /* n_vars entries, indexed by vr */
+    const FcsLimit *limit_info;         /* nlim entries */
+    FcsFunction rhs;                    /* (x, u, p) -> xdot */
+    FcsFunction outputs;                /* (x, u, p) -> y */
+    FcsFunction x0;                     /* (p) -> x(0) */
+    FcsFunction limits;                 /* (x, p) -> [value; lo; hi] rows, 3*nlim */
+} FcsModel;
+
+/* Defined by the generated model.c */
+extern const FcsModel fcs_model;
+
+#define FCS_P_BEGIN 1
+#define FCS_P_END(m) (1 + (m)->np)
+#define FCS_IN_BEGIN(m) (FCS_P_END(m) + FCS_RUNTIME_COUNT)
+#define FCS_OUT_BEGIN(m) (FCS_IN_BEGIN(m) + (m)->nu)
+
+#endif
