@@ -1,0 +1,187 @@
+"""The ``flexcosim`` command; each subcommand mirrors a Python function.
+
+  plants                        fmu_src.plants.PLANT_IDS
+  info PLANT [--json]           fmu_src.plants.load_plant → states, inputs, outputs, parameters
+  gen PLANT -o FILE [--set N=V] fmu_src.build.plant_fmu
+  validate FILE.fmu             fmpy.validation.validate_fmu + an instantiate/doStep smoke test
+  run SCENARIO [-o] [--stop-time] [--step]   cosim.run
+
+Bad input is one line on stderr and exit code 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+EXIT_BAD_INPUT = 2
+SMOKE_STEP, SMOKE_STEPS = 0.002, 10  # s, count: the validate smoke test
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+def _parse_assignments(items: list[str] | None, flag: str) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            raise CliError(f"{flag} {item!r}: expected NAME=VALUE")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise CliError(f"{flag} {item!r}: value {value!r} is not a number") from None
+    return out
+
+
+def cmd_plants(args) -> int:
+    from fmu_src.plants import PLANT_IDS, plant_module
+    for pid in PLANT_IDS:
+        print(f"{pid:28s} {plant_module(pid).DESCRIPTION}")
+    return 0
+
+
+def plant_info(plant_id: str) -> dict:
+    """States, inputs, disturbances, outputs and parameters of a plant, JSON-ready."""
+    from fmu_src.plants import load_plant
+    m = load_plant(plant_id)
+    return {
+        "plant": m.name, "description": m.description,
+        "states": [{"name": n, "unit": u} for n, u in zip(m.state_names, m.state_units)],
+        "inputs": [s.__dict__ for s in m.inputs],
+        "disturbances": [s.__dict__ for s in m.disturbances],
+        "outputs": [o.signal.__dict__ for o in m.outputs],
+        "parameters": [{"name": p.name, "value": p.value, "unit": p.unit,
+                        "description": p.description,
+                        "variability": "tunable" if p.tunable else "fixed"}
+                       for p in m.parameters],
+        "solver": m.solver,
+    }
+
+
+def cmd_info(args) -> int:
+    info = plant_info(args.plant)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"{info['plant']}: {info['description']}")
+    print(f"solver: {info['solver']}")
+    for section in ("states", "inputs", "disturbances", "outputs"):
+        print(f"\n{section}:")
+        for s in info[section]:
+            print(f"  {s['name']:16s} [{s['unit']}] {s.get('description', '')}")
+    print("\nparameters:")
+    for p in info["parameters"]:
+        print(f"  {p['name']:16s} = {p['value']:<12g} [{p['unit']}] {p['description']}"
+              f" ({p['variability']})")
+    return 0
+
+
+def cmd_gen(args) -> int:
+    from fmu_src.build import plant_fmu
+    path = plant_fmu(args.plant, _parse_assignments(args.set, "--set"), output=args.output)
+    print(path)
+    return 0
+
+
+def validate(path: str | Path) -> list[str]:
+    """fmpy's validation problems plus those of an instantiate/initialize/doStep smoke test."""
+    from fmpy.validation import validate_fmu
+    from cosim.fmu import FmuUnit
+    path = Path(path)
+    if not path.is_file():
+        raise CliError(f"FMU file {str(path)!r} does not exist")
+    problems = list(validate_fmu(str(path)))
+    if problems:
+        return problems
+    try:
+        unit = FmuUnit("smoke", path)
+        unit.reset(0.0, SMOKE_STEP)
+        for k in range(SMOKE_STEPS):
+            unit.advance(k * SMOKE_STEP, SMOKE_STEP, np.asarray(unit.input_defaults))
+        unit.close()
+    except Exception as exc:  # report, don't crash: this is a validator
+        problems.append(f"smoke test: {exc}")
+    return problems
+
+
+def cmd_validate(args) -> int:
+    problems = validate(args.fmu)
+    for p in problems:
+        print(p)
+    if problems:
+        print(f"{args.fmu}: {len(problems)} problem(s)", file=sys.stderr)
+        return 1
+    print(f"{args.fmu}: valid (fmpy validation clean, {SMOKE_STEPS} steps of "
+          f"{SMOKE_STEP * 1e3:g} ms OK)")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from cosim.run import run
+    result = run(args.scenario, stop_time=args.stop_time, output=args.output, step=args.step,
+                 progress=not args.quiet and sys.stderr.isatty())
+    _summary(result)
+    return 0 if result.status == "completed" else 1
+
+
+def _summary(result) -> None:
+    from cosim.record import read
+    print(f"{result.status}: {result.reason}")
+    print(f"{result.steps} steps of {result.step * 1e3:g} ms in {result.wall_time:.2f} s "
+          f"({result.us_per_step:.1f} us/step) -> {result.output}")
+    frames = read(result.output)
+    for unit, df in frames.items():
+        cols = ", ".join(f"{c}={df[c].iloc[-1]:.4g}" for c in list(df.columns)[:6])
+        more = f" (+{len(df.columns) - 6} more)" if len(df.columns) > 6 else ""
+        print(f"  {unit:12s} final: {cols}{more}")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="flexcosim", description="FMI co-simulation toolkit for "
+                                 "flexible robots")
+    sub = ap.add_subparsers(dest="command", required=True)
+    sub.add_parser("plants", help="list plant ids").set_defaults(fn=cmd_plants)
+    p = sub.add_parser("info", help="states, inputs, outputs and parameters of a plant")
+    p.add_argument("plant")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(fn=cmd_info)
+    p = sub.add_parser("gen", help="build a plant FMU")
+    p.add_argument("plant")
+    p.add_argument("-o", "--output", required=True, help="FMU file to write")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="parameter start value (repeatable)")
+    p.set_defaults(fn=cmd_gen)
+    p = sub.add_parser("validate", help="validate an FMU (fmpy) and smoke-test it")
+    p.add_argument("fmu")
+    p.set_defaults(fn=cmd_validate)
+    p = sub.add_parser("run", help="run a scenario file, recording to MCAP")
+    p.add_argument("scenario")
+    p.add_argument("-o", "--output", help="MCAP file (default: the scenario's run.output)")
+    p.add_argument("--stop-time", type=float, help="s")
+    p.add_argument("--step", type=float, help="communication step, s")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(fn=cmd_run)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    from cosim.scenario import ScenarioError
+    from fmu_src.plants import UnknownPlantError
+    args = parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except (CliError, ScenarioError, UnknownPlantError, KeyError, ValueError,
+            FileNotFoundError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        print(f"flexcosim: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""The master: steps a System at a fixed communication step and records every output to MCAP.
+
+Per step k (t = k·dt, computed from the integer k, never accumulated):
+  1. outputs, in the system's order: non-feedthrough units (FMUs: their state at t), then
+     feedthrough units with their inputs gathered from the bus;
+  2. the bus row (every output of every unit at t) goes to the recorder;
+  3. every unit advances t → t + dt with its inputs at t held (zero-order hold).
+A unit with ``period`` p > 1 samples only when k % p == 0 and holds its outputs in between; it
+advances by p·dt at its samples.
+
+Whatever ends the run (the stop time, an FMU error, an exception in a unit, SIGINT, SIGTERM),
+the MCAP file is finalized with every sample produced and a "stop" record saying why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import signal
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from cosim.record import ChannelSpec, Recorder, read
+from cosim.system import System
+
+DEFAULT_STEP = 0.002  # s
+
+
+class RunInterrupted(Exception):
+    """SIGINT or SIGTERM arrived during a run."""
+
+
+@dataclass
+class RunResult:
+    """What a run produced. ``status``: "completed", "error" or "interrupted"."""
+
+    output: Path
+    status: str
+    reason: str
+    steps: int
+    stop_time: float
+    step: float
+    wall_time: float
+    error: BaseException | None = field(default=None, repr=False)
+
+    def read(self):
+        """{unit: pandas DataFrame indexed by time [s]} of the recorded file."""
+        return read(self.output)
+
+    @property
+    def us_per_step(self) -> float:
+        return 1e6 * self.wall_time / max(self.steps, 1)
+
+
+def _channels(system: System) -> list[ChannelSpec]:
+    specs = []
+    for u in system.units:
+        w = system.wiring[u.name]
+        units = tuple(u.output_units) if len(u.output_units) == len(u.outputs) \
+            else ("",) * len(u.outputs)
+        specs.append(ChannelSpec(u.name, tuple(u.outputs), units, w.out_begin, u.period))
+    return specs
+
+
+def run_system(system: System, stop_time: float, output: str | Path, step: float = DEFAULT_STEP,
+               metadata: dict[str, dict[str, str]] | None = None,
+               progress: bool = False) -> RunResult:
+    """Run ``system`` from 0 to ``stop_time`` [s] at communication ``step`` [s] into ``output``.
+
+    Never raises for a failure inside the run: the result's ``status``/``reason``/``error`` say
+    what happened, and the file holds every sample up to it.
+    """
+    if not (step > 0 and math.isfinite(step)):
+        raise ValueError(f"step must be a finite number > 0 s, got {step!r}")
+    if not (stop_time >= 0 and math.isfinite(stop_time)):
+        raise ValueError(f"stop_time must be a finite number >= 0 s, got {stop_time!r}")
+    n_steps = int(round(stop_time / step))
+    if abs(n_steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
+        raise ValueError(f"stop_time {stop_time} s is not a whole number of steps of {step} s")
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    recorder = Recorder(output, step, _channels(system), metadata or {})
+    status, reason, error, k = "completed", f"reached stop time {stop_time} s", None, 0
+    previous = signal.getsignal(signal.SIGTERM)
+    started = _time.perf_counter()
+    try:
+        signal.signal(signal.SIGTERM, _raise_interrupted)
+        for u in system.units:
+            u.reset(0.0, step)
+        k = _loop(system, recorder, n_steps, step, progress)
+    except (KeyboardInterrupt, RunInterrupted) as exc:
+        status, reason, error = "interrupted", "interrupted by " + (
+            "SIGTERM" if isinstance(exc, RunInterrupted) else "SIGINT"), exc
+        k = recorder.steps
+    except Exception as exc:  # an FMU error or a bug in a unit: keep the data, report it
+        status, reason, error = "error", str(exc) or type(exc).__name__, exc
+        k = recorder.steps
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        wall = _time.perf_counter() - started
+        recorder.close(status, reason, {"steps": str(k), "t_end": repr(max(k - 1, 0) * step),
+                                        "wall_time_s": f"{wall:.3f}"})
+        for u in system.units:
+            u.close()
+    return RunResult(output, status, reason, k, stop_time, step, wall, error)
+
+
+def _raise_interrupted(signum, frame):
+    raise RunInterrupted()
+
+
+def _loop(system: System, recorder: Recorder, n_steps: int, dt: float, progress: bool) -> int:
+    """Steps k = 0 … n_steps (n_steps + 1 samples: t = 0 … stop_time); returns samples made."""
+    bus = system.bus
+    gather = system.gather
+    plan = [(w.unit, w, w.out_begin, w.out_end, w.unit.feedthrough, w.unit.period)
+            for w in (system.wiring[u.name] for u in system.order)]
+    single_rate = all(p == 1 for *_, p in plan)
+    bar = _progress(n_steps) if progress else None
+    append = recorder.append
+    for k in range(n_steps + 1):
+        t = k * dt
+        for unit, w, a, b, ft, period in plan:
+            if single_rate or k % period == 0:
+                bus[a:b] = unit.output(t, gather(w) if ft else w.u)
+        append(bus)
+        if k == n_steps:
+            break
+        for unit, w, a, b, ft, period in plan:
+            if single_rate:
+                unit.advance(t, dt, w.u if ft else gather(w))
+            elif k % period == 0:
+                unit.advance(t, period * dt, w.u if ft else gather(w))
+        if bar is not None and k % 500 == 0:
+            bar.update(500)
+    if bar is not None:
+        bar.close()
+    return n_steps + 1
+
+
+def _progress(n_steps: int):
+    from tqdm import tqdm
+    return tqdm(total=n_steps, unit="step", mininterval=0.5, leave=False)

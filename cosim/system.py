@@ -1,0 +1,172 @@
+"""System: units plus connections "unit.port" → "unit.port", resolved to indices once.
+
+All unit outputs live in one float64 *bus* vector, unit after unit, followed by one constant slot
+per unconnected input (holding its default). Every input of every unit is then a fixed index into
+the bus, with an optional gain and offset, so the master's per-step work is ``np.take`` and slice
+copies only.
+
+Execution order: units without direct feedthrough first (their outputs depend on their state
+only), then the feedthrough units in topological order of their connections. A cycle through
+feedthrough units is an algebraic loop and is rejected with the cycle spelled out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.unit import Unit
+
+
+class WiringError(ValueError):
+    """A badly formed system: unknown unit or port, double connection, algebraic loop."""
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``source`` "unit.port" feeds ``target`` "unit.port" as gain·value + offset."""
+
+    source: str
+    target: str
+    gain: float = 1.0
+    offset: float = 0.0
+
+
+def split_port(ref: str, what: str) -> tuple[str, str]:
+    """"unit.port" → (unit, port); the port may itself contain dots (``plant.lie.b_q``)."""
+    unit, sep, port = ref.partition(".")
+    if not sep or not unit or not port:
+        raise WiringError(f"{what} {ref!r} is not of the form 'unit.port'")
+    return unit, port
+
+
+@dataclass
+class UnitWiring:
+    """Where one unit's inputs come from and where its outputs go in the bus."""
+
+    unit: Unit
+    out_begin: int
+    out_end: int
+    in_index: np.ndarray      # (n_inputs,) bus indices
+    in_gain: np.ndarray | None
+    in_offset: np.ndarray | None
+    u: np.ndarray             # (n_inputs,) input buffer
+
+
+class System:
+    """Checked, ordered units and their wiring. ``defaults`` give values of unconnected inputs
+    (by "unit.port"); otherwise a unit's ``input_defaults`` attribute, else 0."""
+
+    def __init__(self, units: list[Unit], connections: list[Connection],
+                 defaults: dict[str, float] | None = None):
+        self.units = list(units)
+        self.connections = list(connections)
+        names = [u.name for u in self.units]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise WiringError(f"unit name {sorted(dup)[0]!r} is used twice")
+        for n in names:
+            if not n or "." in n:
+                raise WiringError(f"unit name {n!r} must be non-empty and contain no '.'")
+        self.by_name = {u.name: u for u in self.units}
+        sources = self._resolve(connections)
+        self.order = self._order(sources)
+        self.wiring, self.bus_outputs, self.bus = self._wire(sources, defaults or {})
+
+    # --- resolution --------------------------------------------------------------------
+    def _port(self, ref: str, kind: str) -> tuple[Unit, int]:
+        unit_name, port = split_port(ref, f"connection {kind}")
+        unit = self.by_name.get(unit_name)
+        if unit is None:
+            raise WiringError(f"connection {kind} {ref!r}: unknown unit {unit_name!r}; "
+                               f"expected one of {sorted(self.by_name)}")
+        ports = unit.outputs if kind == "source" else unit.inputs
+        if port not in ports:
+            role = "output" if kind == "source" else "input"
+            raise WiringError(f"connection {kind} {ref!r}: unit {unit_name!r} has no {role} "
+                               f"{port!r}; its {role}s are {list(ports)}")
+        return unit, ports.index(port)
+
+    def _resolve(self, connections: list[Connection]) -> dict[tuple[str, int], tuple]:
+        """(target unit, input index) → (source unit, output index, gain, offset)."""
+        sources: dict[tuple[str, int], tuple] = {}
+        for c in connections:
+            src_unit, src_i = self._port(c.source, "source")
+            dst_unit, dst_i = self._port(c.target, "target")
+            key = (dst_unit.name, dst_i)
+            if key in sources:
+                raise WiringError(f"input {c.target!r} is connected twice")
+            sources[key] = (src_unit.name, src_i, float(c.gain), float(c.offset))
+        return sources
+
+    def _order(self, sources: dict) -> list[Unit]:
+        """Non-feedthrough units, then feedthrough units topologically sorted."""
+        ft = [u for u in self.units if u.feedthrough]
+        deps = {u.name: set() for u in ft}
+        for (dst, _), (src, *_rest) in sources.items():
+            if dst in deps and self.by_name[src].feedthrough:
+                deps[dst].add(src)
+        ordered: list[str] = []
+        state: dict[str, int] = {}  # 1 visiting, 2 done
+
+        def visit(name: str, path: list[str]) -> None:
+            if state.get(name) == 2:
+                return
+            if state.get(name) == 1:
+                cycle = path[path.index(name):] + [name]
+                raise WiringError("algebraic loop through feedthrough units: "
+                                   + " -> ".join(cycle))
+            state[name] = 1
+            for src in sorted(deps[name]):
+                visit(src, path + [name])
+            state[name] = 2
+            ordered.append(name)
+
+        for u in ft:
+            visit(u.name, [])
+        return [u for u in self.units if not u.feedthrough] + [self.by_name[n] for n in ordered]
+
+    def _wire(self, sources: dict, defaults: dict[str, float]):
+        offsets, pos = {}, 0
+        for u in self.units:
+            offsets[u.name] = pos
+            pos += len(u.outputs)
+        n_out = pos
+        constants: list[float] = []
+        wiring: dict[str, UnitWiring] = {}
+        for u in self.units:
+            unit_defaults = getattr(u, "input_defaults", None) or (0.0,) * len(u.inputs)
+            index, gain, offset = [], [], []
+            for i, port in enumerate(u.inputs):
+                src = sources.get((u.name, i))
+                if src is None:
+                    index.append(n_out + len(constants))
+                    constants.append(float(defaults.get(f"{u.name}.{port}", unit_defaults[i])))
+                    gain.append(1.0)
+                    offset.append(0.0)
+                else:
+                    index.append(offsets[src[0]] + src[1])
+                    gain.append(src[2])
+                    offset.append(src[3])
+            g, o = np.array(gain), np.array(offset)
+            wiring[u.name] = UnitWiring(
+                u, offsets[u.name], offsets[u.name] + len(u.outputs),
+                np.array(index, dtype=np.intp),
+                None if np.all(g == 1.0) else g, None if np.all(o == 0.0) else o,
+                np.zeros(len(u.inputs)))
+        unknown = sorted(set(defaults) - {f"{u.name}.{p}" for u in self.units for p in u.inputs})
+        if unknown:
+            raise WiringError(f"default for {unknown[0]!r}: no such unit input")
+        bus = np.zeros(n_out + len(constants))
+        bus[n_out:] = constants
+        return wiring, n_out, bus
+
+    def gather(self, w: UnitWiring) -> np.ndarray:
+        """The unit's current inputs from the bus, into its buffer."""
+        np.take(self.bus, w.in_index, out=w.u)
+        if w.in_gain is not None:
+            w.u *= w.in_gain
+        if w.in_offset is not None:
+            w.u += w.in_offset
+        return w.u

@@ -1,0 +1,17 @@
+"""Shared fixtures: FMUs are built for real (CasADi → gcc) once per test session."""
+
+import os
+
+import pytest
+
+
+@pytest.fixture(scope="session", autouse=True)
+def fresh_fmu_cache(tmp_path_factory):
+    """Every session builds its FMUs from scratch into its own cache."""
+    os.environ["FLEXCOSIM_CACHE"] = str(tmp_path_factory.mktemp("fmu-cache"))
+
+
+@pytest.fixture(scope="session")
+def flexible_joint_fmu(fresh_fmu_cache):
+    from fmu_src.build import plant_fmu
+    return plant_fmu("flexible_joint")
