@@ -67,7 +67,9 @@ def layout_of(descriptor: Descriptor) -> Layout:
 
 def _layout(name: str, tree: Tree) -> Layout:
     template, slots = _encode(tree)
-    return Layout(name, tuple(p for p, _ in slots), template, np.array([o for _, o in slots], np.int64))
+    return Layout(
+        name, tuple(p for p, _ in slots), template, np.array([o for _, o in slots], np.int64)
+    )
 
 
 def _check_identifier(name: str) -> None:
@@ -92,7 +94,9 @@ def _tree_of_ports(ports: tuple[str, ...]) -> Tree:
         node[leaf] = None
 
     def numbered(node: dict) -> Tree:
-        return [(k, i + 1, None if v is None else numbered(v)) for i, (k, v) in enumerate(node.items())]
+        return [
+            (k, i + 1, None if v is None else numbered(v)) for i, (k, v) in enumerate(node.items())
+        ]
 
     return numbered(root)
 
@@ -115,12 +119,16 @@ def _descriptor_proto(name: str, tree: Tree, scope: str) -> descriptor_pb2.Descr
     """DescriptorProto of ``tree``; nested message types are named after their field + "Msg"."""
     message = descriptor_pb2.DescriptorProto(name=name)
     for field_name, number, subtree in tree:
-        field = message.field.add(name=field_name, number=number, label=FieldDescriptor.LABEL_OPTIONAL)
+        field = message.field.add(
+            name=field_name, number=number, label=FieldDescriptor.LABEL_OPTIONAL
+        )
         if subtree is None:
             field.type = FieldDescriptor.TYPE_DOUBLE
         else:
             type_name = f"{field_name[0].upper()}{field_name[1:]}Msg"
-            message.nested_type.append(_descriptor_proto(type_name, subtree, f"{scope}.{type_name}"))
+            message.nested_type.append(
+                _descriptor_proto(type_name, subtree, f"{scope}.{type_name}")
+            )
             field.type = FieldDescriptor.TYPE_MESSAGE
             field.type_name = f"{scope}.{type_name}"
     return message

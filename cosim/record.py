@@ -21,9 +21,11 @@ import math
 import struct
 import zlib
 from collections import defaultdict
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import reduce
-from typing import BinaryIO, Iterator, Sequence
+from os import PathLike
+from typing import BinaryIO
 
 import numpy as np
 import pandas as pd
@@ -45,13 +47,14 @@ from mcap.records import (
     SummaryOffset,
 )
 from mcap.writer import LIBRARY_IDENTIFIER, MCAP0_MAGIC
+from numpy.lib.stride_tricks import sliding_window_view
 
 from cosim import protobuf_schema
 
 #: Bytes of a Message record before its data: opcode u8, length u64, channel_id u16,
 #: sequence u32, log_time u64, publish_time u64.
 _HEAD = 31
-_ZSTD_LEVEL = 1
+_ZSTD_LEVEL = -3  # fast: values are mostly incompressible mantissas anyway
 
 
 @dataclass(frozen=True)
@@ -71,8 +74,8 @@ class ChannelSpec:
 
 @dataclass(frozen=True)
 class _Plan:
-    """Encoding of channel ``id``: its Message record with values, sequence and times zero, and
-    its value slots as runs (byte offset in record, bus column, count, byte stride, column stride)."""
+    """Encoding of channel ``id``: its Message record (uint8) with values, sequence and times 0,
+    and its value slots as runs (byte offset, bus column, count, byte stride, column stride)."""
 
     id: int
     period: int
@@ -82,7 +85,9 @@ class _Plan:
 
 def _plan(channel_id: int, spec: ChannelSpec, layout: protobuf_schema.Layout) -> _Plan:
     column = {port: spec.offset + i for i, port in enumerate(spec.fields)}
-    head = struct.pack("<BQHIQQ", Opcode.MESSAGE, _HEAD - 9 + len(layout.template), channel_id, 0, 0, 0)
+    head = struct.pack(
+        "<BQHIQQ", Opcode.MESSAGE, _HEAD - 9 + len(layout.template), channel_id, 0, 0, 0
+    )
     record = np.frombuffer(head + layout.template, np.uint8)
     slots = [(_HEAD + int(s), column[p]) for s, p in zip(layout.slots, layout.ports)]
     return _Plan(channel_id, spec.period, record, _runs(slots))
@@ -129,20 +134,28 @@ class _Block:
                     places.append((plan, r, size))
                     size += plan.record.size
         self.starts.append(size)
-        self.out = out = np.empty((rows // L, size), np.uint8)
         n = rows // L
+        self.out = out = np.empty((n, size), np.uint8)
         self.copies, self.stamps = [], []
         for plan, r, col in places:
             out[:, col : col + plan.record.size] = plan.record
             self.stamps.append(
-                (r, _view(out, "<u4", col + 11, (n,), (size,)), _view(out, "<u8", col + 15, (n, 2), (size, 8)))
+                (
+                    r,
+                    _view(out, "<u4", col + 11, (n,), (size,)),
+                    _view(out, "<u8", col + 15, (n, 2), (size, 8)),
+                )
             )
-            for o, c, k, do, dc in plan.runs:
-                src = _view(self.bus, "<f8", (r * width + c) * 8, (n, k), (L * width * 8, dc * 8))
-                self.copies.append((_view(out, "<f8", col + o, (n, k), (size, do)), src))
+            for o, c, count, do, dc in plan.runs:
+                src = _view(
+                    self.bus, "<f8", (r * width + c) * 8, (n, count), (L * width * 8, dc * 8)
+                )
+                self.copies.append((_view(out, "<f8", col + o, (n, count), (size, do)), src))
         column = {(plan.id, r): col for plan, r, col in places}
         self.index_offsets = {
-            p.id: np.array([(i // L) * size + column[p.id, i % L] for i in range(0, rows, p.period)], "<u8")
+            p.id: np.array(
+                [(i // L) * size + column[p.id, i % L] for i in range(0, rows, p.period)], "<u8"
+            )
             for p in plans
         }
         self.periods = {p.id: p.period for p in plans}
@@ -150,7 +163,8 @@ class _Block:
 
     def encode(self, k0: int, n: int) -> tuple[np.ndarray, dict[int, np.ndarray]]:
         """Chunk data (bytes,) uint8 of bus rows 0..n-1, the steps k0..k0+n-1 (k0 % rows == 0),
-        and per channel id its message index entries (m, 2) uint64: (log_time ns, offset)."""
+        and per channel id its message index entries (m, 2) uint64: (log_time ns, offset).
+        The uint32 sequence is k modulo 2**32."""
         s = -(-n // self.L)
         for dst, src in self.copies:
             dst[:s] = src[:s]
@@ -180,7 +194,7 @@ class Recorder:
 
     def __init__(
         self,
-        path,
+        path: str | PathLike,
         step: float,
         channels: Sequence[ChannelSpec],
         metadata: dict[str, dict[str, str]],
@@ -195,36 +209,44 @@ class Recorder:
         self._specs = tuple(channels)
         lcm = math.lcm(*(c.period for c in channels))
         self._rows = -(-max(block_steps, 1) // lcm) * lcm
-        self._schemas: list[Schema] = []
-        self._channels: list[Channel] = []
-        self._plans: list[_Plan] = []
+        records = [
+            _channel_records(i, spec, self._step_ns) for i, spec in enumerate(self._specs, 1)
+        ]
+        self._schemas = [schema for schema, _, _ in records]
+        self._channels = [channel for _, channel, _ in records]
+        self._plans = [plan for _, _, plan in records]
+        self._counts = {channel.id: 0 for channel in self._channels}  # messages written
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
-        self._counts: dict[int, int] = {}
         self._end_time = 0
         self._k0 = 0  # steps in the chunks written
         self._i = 0  # rows in the block buffer
-        self._bus: np.ndarray | None = None
+        self._bus: list[np.ndarray] | None = None  # row views of the block buffer
         self._block: _Block | None = None
         self._closed = False
         self._zstd = zstandard.ZstdCompressor(level=_ZSTD_LEVEL)
         self._pos = 0
-        self._crc = 0
         self._stream: BinaryIO = open(path, "wb")
         self._write(MCAP0_MAGIC)
         self._put(Header(profile="", library=f"flexcosim; {LIBRARY_IDENTIFIER}"))
-        for channel_id, spec in enumerate(self._specs, 1):
-            self._add_channel(channel_id, spec)
+        for schema, channel in zip(self._schemas, self._channels):
+            self._put(schema)
+            self._put(channel)
         for name, data in metadata.items():
             self._put_metadata(name, data)
         self._stream.flush()
+
+    @property
+    def steps(self) -> int:
+        """Steps appended so far."""
+        return self._k0 + self._i
 
     def append(self, bus: np.ndarray) -> None:
         """Records the bus row (n_bus,) float64 of the next step k = 0, 1, 2, ..."""
         if self._bus is None:
             self._allocate(len(bus))
         i = self._i
-        self._bus[i] = bus
+        self._bus[i][:] = bus
         i += 1
         self._i = i
         if i == self._rows:
@@ -241,7 +263,7 @@ class Recorder:
                 self._write_chunk()
             stop = {**(extra or {}), "status": status, "reason": reason, "steps": str(self._k0)}
             self._put_metadata("stop", stop)
-            self._put(DataEnd(data_section_crc=self._crc))
+            self._put(DataEnd(data_section_crc=0))  # 0: not computed (chunks carry CRCs)
             self._write_summary()
         finally:
             self._stream.close()
@@ -250,22 +272,10 @@ class Recorder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        self.close("ok") if exc is None else self.close("error", repr(exc))
-
-    def _add_channel(self, channel_id: int, spec: ChannelSpec) -> None:
-        data, layout = protobuf_schema.build_schema(spec.unit, spec.fields)
-        schema = Schema(id=channel_id, name=layout.name, encoding="protobuf", data=data)
-        units = json.dumps(dict(zip(spec.fields, spec.units)))
-        metadata = {"units": units, "period": str(spec.period), "step_ns": str(self._step_ns)}
-        channel = Channel(
-            id=channel_id, topic="/" + spec.unit, message_encoding="protobuf", metadata=metadata, schema_id=channel_id
-        )
-        self._put(schema)
-        self._put(channel)
-        self._schemas.append(schema)
-        self._channels.append(channel)
-        self._plans.append(_plan(channel_id, spec, layout))
-        self._counts[channel_id] = 0
+        if exc is None:
+            self.close("ok")
+        else:
+            self.close("error", repr(exc))
 
     def _allocate(self, width: int) -> None:
         if self._closed:
@@ -274,10 +284,9 @@ class Recorder:
         if width < need:
             raise ValueError(f"bus has {width} columns, channels read up to column {need - 1}")
         self._block = _Block(self._plans, self._rows, width, self._step_ns)
-        self._bus = self._block.bus
+        self._bus = list(self._block.bus)
 
     def _write(self, data) -> None:
-        self._crc = zlib.crc32(data, self._crc)
         self._stream.write(data)
         self._pos += len(data)
 
@@ -367,15 +376,40 @@ class Recorder:
                 group_start = builder.count
                 for record in records:
                     record.write(builder)
-                offsets.append(SummaryOffset(opcode, start + group_start, builder.count - group_start))
+                offsets.append(
+                    SummaryOffset(opcode, start + group_start, builder.count - group_start)
+                )
         offset_start = start + builder.count
         for offset in offsets:
             offset.write(builder)
         summary = builder.end()
-        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, start, offset_start), zlib.crc32(summary))
+        crc = zlib.crc32(
+            struct.pack("<BQQQ", Opcode.FOOTER, 20, start, offset_start), zlib.crc32(summary)
+        )
         self._write(summary)
         self._put(Footer(summary_start=start, summary_offset_start=offset_start, summary_crc=crc))
         self._write(MCAP0_MAGIC)
+
+
+def _channel_records(
+    channel_id: int, spec: ChannelSpec, step_ns: int
+) -> tuple[Schema, Channel, _Plan]:
+    """Schema and Channel records of ``spec`` (channel metadata: units as JSON, period, step_ns)."""
+    data, layout = protobuf_schema.build_schema(spec.unit, spec.fields)
+    schema = Schema(id=channel_id, name=layout.name, encoding="protobuf", data=data)
+    metadata = {
+        "units": json.dumps(dict(zip(spec.fields, spec.units))),
+        "period": str(spec.period),
+        "step_ns": str(step_ns),
+    }
+    channel = Channel(
+        id=channel_id,
+        topic="/" + spec.unit,
+        message_encoding="protobuf",
+        metadata=metadata,
+        schema_id=channel_id,
+    )
+    return schema, channel, _plan(channel_id, spec, layout)
 
 
 def _check_channels(channels: Sequence[ChannelSpec]) -> None:
@@ -386,8 +420,8 @@ def _check_channels(channels: Sequence[ChannelSpec]) -> None:
     if len(channels) > 0xFFFF:
         raise ValueError("more than 65535 channels")
     for c in channels:
-        if len(c.units) != len(c.fields) or not c.fields:
-            raise ValueError(f"unit {c.unit!r}: need one physical unit per field and at least one field")
+        if len(c.units) != len(c.fields):
+            raise ValueError(f"unit {c.unit!r}: need one physical unit per field")
         if c.period < 1 or c.offset < 0:
             raise ValueError(f"unit {c.unit!r}: period must be >= 1 and offset >= 0")
 
@@ -406,7 +440,7 @@ class _Scan:
     parts: list[tuple[bytes, dict[int, np.ndarray]]]
 
 
-def read(path) -> dict[str, pd.DataFrame]:
+def read(path: str | PathLike) -> dict[str, pd.DataFrame]:
     """Unit -> DataFrame indexed by time "t" [s], one float64 column per port (dotted names)."""
     return {
         unit: pd.DataFrame(values, index=pd.Index(t, name="t"), columns=list(ports))
@@ -414,7 +448,7 @@ def read(path) -> dict[str, pd.DataFrame]:
     }
 
 
-def read_arrays(path) -> dict[str, dict[str, np.ndarray]]:
+def read_arrays(path: str | PathLike) -> dict[str, dict[str, np.ndarray]]:
     """Unit -> {"t": (m,) float64 s, "k": (m,) int64 step index, port: (m,) float64}."""
     out = {}
     for unit, (t, k, ports, values) in _read(path).items():
@@ -424,32 +458,50 @@ def read_arrays(path) -> dict[str, dict[str, np.ndarray]]:
     return out
 
 
-def read_metadata(path) -> dict[str, dict[str, str]]:
+def read_metadata(path: str | PathLike) -> dict[str, dict[str, str]]:
     """Metadata records: name -> {key: value}, including "stop" when the run was closed."""
     return {m.name: m.metadata for m in _scan(path, messages=False).metadata}
 
 
-def _read(path) -> dict[str, tuple[np.ndarray, np.ndarray, tuple[str, ...], np.ndarray]]:
+def _read(
+    path: str | PathLike,
+) -> dict[str, tuple[np.ndarray, np.ndarray, tuple[str, ...], np.ndarray]]:
     """Unit -> (t (m,) float64 s, k (m,) int64, ports, values (m, len(ports)) float64), by time."""
     scan = _scan(path, messages=True)
     out = {}
     for channel_id, channel in scan.channels.items():
         schema = scan.schemas.get(channel.schema_id)
-        if channel.message_encoding != "protobuf" or schema is None or schema.encoding != "protobuf":
+        if (
+            channel.message_encoding != "protobuf"
+            or schema is None
+            or schema.encoding != "protobuf"
+        ):
             raise ValueError(f"channel {channel.topic!r} is not protobuf encoded")
         descriptor = protobuf_schema.message_descriptor(schema.name, schema.data)
-        parts = [(data, offsets[channel_id]) for data, offsets in scan.parts if channel_id in offsets]
+        parts = [
+            (data, offsets[channel_id]) for data, offsets in scan.parts if channel_id in offsets
+        ]
         layout = protobuf_schema.layout_of(descriptor)
-        sequence, log_time, values = _decode_fixed(parts, layout) or _decode_each(parts, layout, descriptor)
+        sequence, log_time, values = _decode_fixed(parts, layout) or _decode_each(
+            parts, layout, descriptor
+        )
         order = np.argsort(log_time, kind="stable")
         log_time = log_time[order]
         step_ns = channel.metadata.get("step_ns")
         k = log_time // int(step_ns) if step_ns else sequence[order]
-        out[channel.topic.removeprefix("/")] = (log_time / 1e9, k, layout.ports, values[order])
+        ports = _port_order(channel, layout.ports)
+        columns = [layout.ports.index(p) for p in ports]
+        out[channel.topic.removeprefix("/")] = (log_time / 1e9, k, ports, values[order][:, columns])
     return out
 
 
-def _scan(path, messages: bool) -> _Scan:
+def _port_order(channel: Channel, ports: tuple[str, ...]) -> tuple[str, ...]:
+    """The recorded port order (keys of the "units" channel metadata) if known, else ``ports``."""
+    recorded = tuple(json.loads(channel.metadata.get("units", "{}")))
+    return recorded if sorted(recorded) == sorted(ports) else ports
+
+
+def _scan(path: str | PathLike, messages: bool) -> _Scan:
     """Reads the top-level records in order, up to DataEnd or the first truncated record.
 
     ``messages``: also read the chunks (else only schemas, channels and metadata). The message
@@ -517,7 +569,9 @@ def _register(scan: _Scan, opcode: int, body: bytes) -> None:
         scan.channels[channel.id] = channel
 
 
-def _chunk_part(scan: _Scan, chunk: Chunk, indexes: dict[int, np.ndarray]) -> tuple[bytes, dict[int, np.ndarray]]:
+def _chunk_part(
+    scan: _Scan, chunk: Chunk, indexes: dict[int, np.ndarray]
+) -> tuple[bytes, dict[int, np.ndarray]]:
     """Decompressed data of ``chunk`` and its message offsets per channel id, from ``indexes``
     when they cover only known channels, else by scanning the chunk's records."""
     data = _decompress(chunk)
@@ -528,7 +582,9 @@ def _chunk_part(scan: _Scan, chunk: Chunk, indexes: dict[int, np.ndarray]) -> tu
 
 def _decompress(chunk: Chunk) -> bytes:
     if chunk.compression == "zstd":
-        data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        data = zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size
+        )
     elif chunk.compression == "lz4":
         import lz4.frame
 
@@ -543,7 +599,7 @@ def _decompress(chunk: Chunk) -> bytes:
 
 
 def _scan_chunk(scan: _Scan, data: bytes) -> dict[int, np.ndarray]:
-    """Offsets of the Message records in ``data`` per channel id; registers its schemas and channels."""
+    """Offsets of the Message records in ``data`` per channel id; registers schemas and channels."""
     offsets = defaultdict(list)
     pos = 0
     while pos < len(data):
@@ -556,31 +612,45 @@ def _scan_chunk(scan: _Scan, data: bytes) -> dict[int, np.ndarray]:
     return {channel_id: np.array(o, np.int64) for channel_id, o in offsets.items()}
 
 
-def _decode_fixed(parts, layout: protobuf_schema.Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(sequence, log_time) (m,) int64 and values (m, ports) float64 as numpy views, or None
+def _decode_fixed(
+    parts, layout: protobuf_schema.Layout
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(sequence, log_time) (m,) int64 and values (m, ports) float64 read as numpy views, or None
     unless every message is ``layout.template`` with its slots filled."""
     size = _HEAD + len(layout.template)
-    rows = []
+    rows = [np.empty((0, size), np.uint8)]
     for data, offsets in parts:
         buf = np.frombuffer(data, np.uint8)
-        lengths = buf[offsets[:, None] + np.arange(1, 9)].view("<u8")[:, 0]
-        if (lengths != size - 9).any():
+        heads = sliding_window_view(buf, 9)[offsets]
+        if (heads[:, 1:].copy().view("<u8") != size - 9).any():
             return None
-        rows.append(buf[offsets[:, None] + np.arange(size)])
-    records = np.concatenate(rows) if rows else np.empty((0, size), np.uint8)
+        rows.append(sliding_window_view(buf, size)[offsets])
+    records = np.concatenate(rows)
     template = np.frombuffer(layout.template, np.uint8)
-    value_bytes = (layout.slots[:, None] + np.arange(8)).ravel()
     fixed = np.ones(template.size, bool)
-    fixed[value_bytes] = False
-    if (records[:, _HEAD:][:, fixed] != template[fixed]).any():
-        return None
-    sequence = records[:, 11:15].copy().view("<u4")[:, 0].astype(np.int64)
-    log_time = records[:, 15:23].copy().view("<u8")[:, 0].astype(np.int64)
-    values = np.ascontiguousarray(records[:, _HEAD + value_bytes]).view("<f8")
-    return sequence, log_time, values
+    fixed[(layout.slots[:, None] + np.arange(8)).ravel()] = False
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], fixed, [0]]).astype(np.int8)))
+    for a, b in edges.reshape(-1, 2):  # runs of tag and length bytes
+        if (records[:, _HEAD + a : _HEAD + b] != template[a:b]).any():
+            return None
+    values = np.empty((len(records), len(layout.slots)))
+    if len(records):
+        for i, slot in enumerate(layout.slots):
+            values[:, i] = _column(records, "<f8", _HEAD + int(slot))
+        return _column(records, "<u4", 11), _column(records, "<u8", 15), values
+    return np.empty(0, np.int64), np.empty(0, np.int64), values
 
 
-def _decode_each(parts, layout: protobuf_schema.Layout, descriptor) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _column(records: np.ndarray, dtype: str, offset: int) -> np.ndarray:
+    """Field at byte ``offset`` of each row of ``records`` (m, size) uint8, as int64 or float64."""
+    m, size = records.shape
+    field = np.ndarray((m,), dtype, buffer=records, offset=offset, strides=(size,))
+    return field.astype(np.float64 if dtype == "<f8" else np.int64)
+
+
+def _decode_each(
+    parts, layout: protobuf_schema.Layout, descriptor
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Like :func:`_decode_fixed`, parsing each message with protobuf (unset fields read 0.0)."""
     cls = protobuf_schema.message_class(descriptor)
     paths = [p.split(".") for p in layout.ports]
@@ -593,4 +663,8 @@ def _decode_each(parts, layout: protobuf_schema.Layout, descriptor) -> tuple[np.
             log_time.append(t)
             values.append([reduce(getattr, path, message) for path in paths])
     shape = (len(values), len(paths))
-    return np.array(sequence, np.int64), np.array(log_time, np.int64), np.array(values, np.float64).reshape(shape)
+    return (
+        np.array(sequence, np.int64),
+        np.array(log_time, np.int64),
+        np.array(values, np.float64).reshape(shape),
+    )

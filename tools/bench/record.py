@@ -35,9 +35,10 @@ CHANNELS = (
 
 def bench_recorder(path: Path, bus: np.ndarray) -> float:
     """Seconds for STEPS appends and the close."""
+    rows = list(bus)
     t0 = time.perf_counter()
     recorder = Recorder(path, STEP, CHANNELS, {"bench": {"steps": str(STEPS)}})
-    for row in bus:
+    for row in rows:
         recorder.append(row)
     recorder.close("ok")
     return time.perf_counter() - t0
@@ -48,7 +49,9 @@ def bench_library(path: Path, source: Path) -> tuple[float, int]:
     with open(source, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        messages = [(m.channel_id, m.log_time, m.data, m.sequence) for _, _, m in reader.iter_messages()]
+        messages = [
+            (m.channel_id, m.log_time, m.data, m.sequence) for _, _, m in reader.iter_messages()
+        ]
     t0 = time.perf_counter()
     with open(path, "wb") as f:
         writer = Writer(f)
@@ -56,7 +59,9 @@ def bench_library(path: Path, source: Path) -> tuple[float, int]:
         for channel in summary.channels.values():
             schema = summary.schemas[channel.schema_id]
             schema_id = writer.register_schema(schema.name, schema.encoding, schema.data)
-            writer.register_channel(channel.topic, channel.message_encoding, schema_id, channel.metadata)
+            writer.register_channel(
+                channel.topic, channel.message_encoding, schema_id, channel.metadata
+            )
         for channel_id, log_time, data, sequence in messages:
             writer.add_message(channel_id, log_time, data, log_time, sequence)
         writer.finish()
@@ -71,8 +76,12 @@ def main() -> None:
         t_lib, n = bench_library(theirs, ours)
         size_ours, size_lib = ours.stat().st_size, theirs.stat().st_size
     print(f"{STEPS} steps, {n} messages, units of 4, 3, 24 fields")
-    print(f"Recorder.append + close : {t_ours / STEPS * 1e6:7.2f} us/step  ({size_ours / 1e6:.1f} MB)")
-    print(f"mcap Writer.add_message : {t_lib / STEPS * 1e6:7.2f} us/step  ({size_lib / 1e6:.1f} MB)")
+    print(
+        f"Recorder.append + close : {t_ours / STEPS * 1e6:7.2f} us/step  ({size_ours / 1e6:.1f} MB)"
+    )
+    print(
+        f"mcap Writer.add_message : {t_lib / STEPS * 1e6:7.2f} us/step  ({size_lib / 1e6:.1f} MB)"
+    )
     print(f"ratio library / Recorder: {t_lib / t_ours:7.1f}")
 
 

@@ -1,0 +1,55 @@
+"""Closed loop vs fmpy: examples/flexible_joint_pid.toml, 400 s at 2 ms, full MCAP recording,
+against fmpy's simulate_fmu of the same plant FMU alone (no controller, output_interval 2 ms),
+in the same process run. Prints µs per step of each and the ratio closed-loop / fmpy.
+
+    .venv/bin/python tools/bench/closed_loop.py [--stop-time 400] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from fmpy import simulate_fmu
+
+import cosim
+from cosim.scenario import load_scenario
+from fmu_src.build import plant_fmu
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "examples" / "flexible_joint_pid.toml"
+STEP = 0.002
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stop-time", type=float, default=400.0)
+    ap.add_argument("--repeat", type=int, default=3, help="best of N for each side")
+    args = ap.parse_args()
+    steps = int(round(args.stop_time / STEP))
+    fmu = plant_fmu("flexible_joint")
+    scenario = load_scenario(SCENARIO)
+    ours, theirs = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.repeat):
+            t0 = time.perf_counter()
+            result = cosim.run(scenario, stop_time=args.stop_time, output=Path(tmp) / "run.mcap")
+            ours.append(time.perf_counter() - t0)
+            assert result.status == "completed", result.reason
+            t0 = time.perf_counter()
+            simulate_fmu(str(fmu), stop_time=args.stop_time, output_interval=STEP)
+            theirs.append(time.perf_counter() - t0)
+        size = (Path(tmp) / "run.mcap").stat().st_size
+    a, b = min(ours), min(theirs)
+    print(f"{steps} steps of {STEP * 1e3:g} ms ({args.stop_time:g} s), best of {args.repeat}")
+    print(f"closed loop (plant FMU + PID + sine + MCAP, {size / 1e6:.1f} MB): "
+          f"{a:.2f} s = {1e6 * a / steps:.2f} us/step")
+    print(f"fmpy simulate_fmu (plant FMU alone):                   "
+          f"{b:.2f} s = {1e6 * b / steps:.2f} us/step")
+    print(f"ratio closed-loop / fmpy: {a / b:.3f}  (target <= 1.0)")
+
+
+if __name__ == "__main__":
+    main()
