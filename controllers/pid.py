@@ -63,7 +63,7 @@ class PID(Unit):
         if self.derivative_filter < 0.0:
             raise ValueError(f"derivative_filter must be >= 0 s, got {derivative_filter!r}")
         self.setpoint_weight_b = _real("setpoint_weight_b", setpoint_weight_b)
-        self._y = np.zeros(1)
+        self.y = np.zeros(1)
         self.reset(0.0, 0.0)
 
     def reset(self, t0: float, dt: float) -> None:
@@ -73,6 +73,7 @@ class PID(Unit):
         self._y_prev = 0.0  # y_{k-1}
         self._h = 0.0  # h_{k-1}
         self._first = True
+        self._sample = (math.nan, 0.0, 0.0, 0.0, 0.0)  # (t, r, y, v, d) of the last output
 
     def _derivative(self, y: float) -> float:
         """d_k for measurement ``y`` at the current sample."""
@@ -81,19 +82,25 @@ class PID(Unit):
         tf = self.derivative_filter
         return (tf * self._d - (y - self._y_prev)) / (tf + self._h)
 
+    def _law(self, r: float, y: float) -> tuple[float, float]:
+        """(unclipped output v_k, filtered derivative d_k) for setpoint r, measurement y."""
+        d = self._derivative(y)
+        return self.kp * (self.setpoint_weight_b * r - y) + self._integral + self.kd * d, d
+
     def output(self, t: float, u: np.ndarray) -> np.ndarray:
         """u(t), shape (1,), in a reused buffer; ``u`` = [setpoint, measurement]."""
         r, y = float(u[0]), float(u[1])
-        d = self._derivative(y)
-        v = self.kp * (self.setpoint_weight_b * r - y) + self._integral + self.kd * d
-        self._y[0] = self.u_min if v < self.u_min else self.u_max if v > self.u_max else v
-        return self._y
+        v, d = self._law(r, y)
+        self._sample = (t, r, y, v, d)  # advance at the same t and inputs reuses it
+        self.y[0] = self.u_min if v < self.u_min else self.u_max if v > self.u_max else v
+        return self.y
 
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
         """Integrate the error at t over ``dt`` [s] (unless winding up); store y, d for t + dt."""
         r, y = float(u[0]), float(u[1])
-        d = self._derivative(y)
-        v = self.kp * (self.setpoint_weight_b * r - y) + self._integral + self.kd * d
+        ts, rs, ys, v, d = self._sample
+        if not (ts == t and rs == r and ys == y):
+            v, d = self._law(r, y)
         di = self.ki * (r - y) * dt
         if not ((v >= self.u_max and di > 0.0) or (v <= self.u_min and di < 0.0)):
             self._integral += di

@@ -9,6 +9,7 @@ output read at t reflects the FMU's state at t.
 from __future__ import annotations
 
 import ctypes
+from ctypes import c_double
 import hashlib
 import shutil
 from collections import deque
@@ -54,6 +55,7 @@ class FmuUnit(Unit):
         self.outputs = tuple(v.name for v in outs)
         self.output_units = tuple(v.unit or "" for v in outs)
         self.input_defaults = tuple(float(v.start or 0.0) for v in ins)
+        self._n_in, self._n_out = len(ins), len(outs)
         self.feedthrough = any(u.dependencies for u in self.md.outputs)
         self.parameters = dict(parameters or {})
         for pname in self.parameters:
@@ -62,8 +64,10 @@ class FmuUnit(Unit):
                 valid = [v.name for v in self.md.modelVariables if v.causality == "parameter"]
                 raise KeyError(f"unit {name!r}: FMU {self.path.name} has no parameter "
                                f"{pname!r}; expected one of {valid}")
-        self._in_vr, self._in_buf, self._u = _buffers([v.valueReference for v in ins])
-        self._out_vr, self._out_buf, self._y = _buffers([v.valueReference for v in outs])
+        self._in_vr, self._in_buf, self.input_buffer = _buffers([v.valueReference for v in ins])
+        self._out_vr, out_buf, y = _buffers([v.valueReference for v in outs])
+        self._out_keep = out_buf  # y is a view of it until bind_outputs
+        self.bind_outputs(y)
         self.log: deque[tuple[str, str, str]] = deque(maxlen=20)
         self._unzipdir: str | None = None
         self._fmu: FMU2Slave | None = None
@@ -92,6 +96,15 @@ class FmuUnit(Unit):
         self._cb = self._callbacks()
         self._call("instantiate", lambda: self._fmu.instantiate(callbacks=self._cb))
         self._comp = self._fmu.component
+        # Per step, the C functions of the library fmpy loaded are called directly with
+        # arguments converted once (fmpy's wrapper and argtypes checks cost ~0.4 us a call);
+        # any status above fmi2Warning raises FmuError.
+        self._set_real, self._do_step, self._get_real = (
+            _raw_function(self._fmu.dll, name)
+            for name in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
+        self._c_comp = ctypes.c_void_p(self._comp)
+        self._c_n_in, self._c_n_out = ctypes.c_size_t(self._n_in), ctypes.c_size_t(self._n_out)
+        self._dt, self._c_dt = dt, c_double(dt)
         self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=t0))
         for pname, value in self.parameters.items():
             vr = self._reals[pname].valueReference
@@ -114,23 +127,36 @@ class FmuUnit(Unit):
             self._unzipdir = None
 
     # --- stepping ----------------------------------------------------------------------
+    def bind_outputs(self, y: np.ndarray) -> None:
+        """fmi2GetReal writes straight into ``y`` (contiguous float64, len(outputs))."""
+        if not (y.flags.c_contiguous and y.dtype == np.float64 and y.shape == (self._n_out,)):
+            raise ValueError(f"unit {self.name!r}: output view must be contiguous float64 "
+                             f"of shape ({self._n_out},)")
+        if hasattr(self, "y"):
+            y[:] = self.y
+        self.y = y
+        self._out_ptr = ctypes.c_void_p(y.ctypes.data)
+
     def output(self, t: float, u: np.ndarray) -> np.ndarray:
-        return self._y
+        return self.y
 
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
-        fmu = self._fmu
-        try:
-            if len(self._u):
-                self._u[:] = u
-                fmu.fmi2SetReal(self._comp, self._in_vr, len(self._u), self._in_buf)
-            fmu.fmi2DoStep(self._comp, t, dt, 1)
-            fmu.fmi2GetReal(self._comp, self._out_vr, len(self._y), self._out_buf)
-        except FMICallException as exc:
-            raise self._error(f"{exc.function} at t = {t:.6g} s") from None
+        comp = self._c_comp
+        if self._n_in:
+            if u is not self.input_buffer:
+                self.input_buffer[:] = u
+            if self._set_real(comp, self._in_vr, self._c_n_in, self._in_buf) > 1:
+                raise self._error(f"fmi2SetReal at t = {t:.6g} s")
+        if dt != self._dt:
+            self._dt, self._c_dt = dt, c_double(dt)
+        if self._do_step(comp, c_double(t), self._c_dt, 1) > 1:
+            raise self._error(f"fmi2DoStep at t = {t:.6g} s")
+        if self._get_real(comp, self._out_vr, self._c_n_out, self._out_ptr) > 1:
+            raise self._error(f"fmi2GetReal at t = {t:.6g} s")
 
     def _read_outputs(self) -> None:
-        self._call("fmi2GetReal", lambda: self._fmu.fmi2GetReal(
-            self._comp, self._out_vr, len(self._y), self._out_buf))
+        if self._get_real(self._c_comp, self._out_vr, self._c_n_out, self._out_ptr) > 1:
+            raise self._error("fmi2GetReal after initialization")
 
     def _call(self, what: str, fn) -> None:
         try:
@@ -150,6 +176,13 @@ class FmuUnit(Unit):
         digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
         return {"fmu": str(self.path), "sha256": digest, "guid": self.md.guid,
                 "model": self.md.modelName, "parameters": self.parameters}
+
+
+def _raw_function(dll: ctypes.CDLL, name: str):
+    """``name`` from ``dll`` as a ctypes function without argtypes, returning int."""
+    fn = dll._FuncPtr((name, dll))
+    fn.restype = ctypes.c_int
+    return fn
 
 
 def _buffers(vrs: list[int]):

@@ -6,7 +6,7 @@ Per step k (t = k·dt, computed from the integer k, never accumulated):
   2. the bus row (every output of every unit at t) goes to the recorder;
   3. every unit advances t → t + dt with its inputs at t held (zero-order hold).
 A unit with ``period`` p > 1 samples only when k % p == 0 and holds its outputs in between; it
-advances by p·dt at its samples.
+advances by p·dt at its samples (a separate, slower loop handles such systems).
 
 Whatever ends the run (the stop time, an FMU error, an exception in a unit, SIGINT, SIGTERM),
 the MCAP file is finalized with every sample produced and a "stop" record saying why.
@@ -24,6 +24,7 @@ import numpy as np
 
 from cosim.record import ChannelSpec, Recorder, read
 from cosim.system import System
+from cosim.unit import Unit
 
 DEFAULT_STEP = 0.002  # s
 
@@ -112,27 +113,73 @@ def _raise_interrupted(signum, frame):
 
 
 def _loop(system: System, recorder: Recorder, n_steps: int, dt: float, progress: bool) -> int:
-    """Steps k = 0 … n_steps (n_steps + 1 samples: t = 0 … stop_time); returns samples made."""
-    bus = system.bus
-    gather = system.gather
-    plan = [(w.unit, w, w.out_begin, w.out_end, w.unit.feedthrough, w.unit.period)
-            for w in (system.wiring[u.name] for u in system.order)]
-    single_rate = all(p == 1 for *_, p in plan)
+    """Steps k = 0 … n_steps (n_steps + 1 samples: t = 0 … stop_time); returns samples made.
+
+    Inputs of non-feedthrough units are gathered after all outputs at t are on the bus and
+    before any unit advances, so a unit that writes its new outputs into the bus while it
+    advances (an FMU) cannot leak t + dt values into another unit's step.
+    """
+    if any(u.period != 1 for u in system.units):
+        return _multirate_loop(system, recorder, n_steps, dt, progress)
+    bus, gather = system.bus, system.gather
+    wirings = [system.wiring[u.name] for u in system.order]
+    # (output function, wiring or None when nothing needs gathering, bus slice, bus view)
+    direct = [(w.unit.output, w if w.copies else None, w.out_begin, w.out_end,
+               bus[w.out_begin:w.out_end]) for w in wirings if w.unit.feedthrough]
+    free = [(w.unit.output, w.out_begin, w.out_end, bus[w.out_begin:w.out_end])
+            for w in wirings if not w.unit.feedthrough]
+    late = [w for w in wirings if not w.unit.feedthrough and w.copies]
+    stateful = [(w.unit.advance, w.u) for w in wirings
+                if type(w.unit).advance is not Unit.advance]  # Unit.advance does nothing
     bar = _progress(n_steps) if progress else None
     append = recorder.append
     for k in range(n_steps + 1):
         t = k * dt
-        for unit, w, a, b, ft, period in plan:
-            if single_rate or k % period == 0:
-                bus[a:b] = unit.output(t, gather(w) if ft else w.u)
+        for output, a, b, view in free:
+            y = output(t, None)
+            if y is not view:
+                bus[a:b] = y
+        for output, w, a, b, view in direct:
+            y = output(t, gather(w) if w is not None else None)
+            if y is not view:
+                bus[a:b] = y
         append(bus)
         if k == n_steps:
             break
-        for unit, w, a, b, ft, period in plan:
-            if single_rate:
-                unit.advance(t, dt, w.u if ft else gather(w))
-            elif k % period == 0:
-                unit.advance(t, period * dt, w.u if ft else gather(w))
+        for w in late:
+            gather(w)
+        for advance, u in stateful:
+            advance(t, dt, u)
+        if bar is not None and k % 500 == 0:
+            bar.update(500)
+    if bar is not None:
+        bar.close()
+    return n_steps + 1
+
+
+def _multirate_loop(system: System, recorder: Recorder, n_steps: int, dt: float,
+                    progress: bool) -> int:
+    """As :func:`_loop`, for systems with units of period p > 1: such a unit outputs and
+    advances (by p·dt) only at k % p == 0 and holds its outputs in between."""
+    bus, gather = system.bus, system.gather
+    plan = [(w.unit, w, w.unit.period) for w in (system.wiring[u.name] for u in system.order)]
+    bar = _progress(n_steps) if progress else None
+    for k in range(n_steps + 1):
+        t = k * dt
+        for unit, w, p in plan:
+            if k % p == 0:
+                y = unit.output(t, gather(w) if unit.feedthrough else None)
+                if y is not unit.y:
+                    bus[w.out_begin:w.out_end] = y
+        recorder.append(bus)
+        if k == n_steps:
+            break
+        for unit, w, p in plan:
+            if k % p == 0 and not unit.feedthrough:
+                gather(w)
+        for unit, w, p in plan:
+            if k % p == 0:
+                unit.advance(t, p * dt, w.u)
         if bar is not None and k % 500 == 0:
             bar.update(500)
     if bar is not None:

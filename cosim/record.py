@@ -20,6 +20,7 @@ import json
 import math
 import struct
 import zlib
+from concurrent.futures import Future, ThreadPoolExecutor
 from collections import defaultdict
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -225,6 +226,9 @@ class Recorder:
         self._block: _Block | None = None
         self._closed = False
         self._zstd = zstandard.ZstdCompressor(level=_ZSTD_LEVEL)
+        # zstd and zlib release the GIL: chunks compress and write beside the stepping loop
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap-writer")
+        self._pending: Future | None = None
         self._pos = 0
         self._stream: BinaryIO = open(path, "wb")
         self._write(MCAP0_MAGIC)
@@ -252,6 +256,10 @@ class Recorder:
         if i == self._rows:
             self._write_chunk()
 
+    def flush(self) -> None:
+        """Waits until every complete block is on disk (the partial block stays buffered)."""
+        self._wait()
+
     def close(self, status: str, reason: str = "", extra: dict[str, str] | None = None) -> None:
         """Writes the last chunk, metadata "stop" {status, reason, steps, **extra} and the summary,
         and closes the file. Later calls do nothing."""
@@ -261,11 +269,13 @@ class Recorder:
         try:
             if self._i:
                 self._write_chunk()
+            self._wait()
             stop = {**(extra or {}), "status": status, "reason": reason, "steps": str(self._k0)}
             self._put_metadata("stop", stop)
             self._put(DataEnd(data_section_crc=0))  # 0: not computed (chunks carry CRCs)
             self._write_summary()
         finally:
+            self._writer.shutdown(wait=True)
             self._stream.close()
 
     def __enter__(self) -> Recorder:
@@ -304,10 +314,24 @@ class Recorder:
         self._metadata_indexes.append(MetadataIndex(offset=offset, length=length, name=name))
 
     def _write_chunk(self) -> None:
-        """Encodes the block buffer into a chunk and its message indexes, and flushes the file."""
+        """Encodes the block buffer (here) and hands compression and writing of its chunk and
+        message indexes to the writer thread; at most one chunk is in flight."""
         n = self._i
         data, indexes = self._block.encode(self._k0, n)
-        start_time = self._k0 * self._step_ns
+        self._wait()
+        self._pending = self._writer.submit(self._put_chunk, data.tobytes(), indexes, self._k0)
+        self._k0 += n
+        self._i = 0
+
+    def _wait(self) -> None:
+        """Waits for the chunk in flight; re-raises its error here."""
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
+
+    def _put_chunk(self, data: bytes, indexes: dict[int, np.ndarray], k0: int) -> None:
+        """Writer thread: compress, write the chunk and its message indexes, flush the file."""
+        start_time = k0 * self._step_ns
         end_time = max(int(e[-1, 0]) for e in indexes.values())
         chunk = Chunk(
             compression="zstd",
@@ -315,7 +339,7 @@ class Recorder:
             message_start_time=start_time,
             message_end_time=end_time,
             uncompressed_crc=zlib.crc32(data),
-            uncompressed_size=data.size,
+            uncompressed_size=len(data),
         )
         chunk_offset, chunk_length = self._put(chunk)
         builder = RecordBuilder()
@@ -345,8 +369,6 @@ class Recorder:
             )
         )
         self._end_time = end_time
-        self._k0 += n
-        self._i = 0
 
     def _write_summary(self) -> None:
         """Summary section, summary offsets, footer (with summary CRC) and closing magic."""

@@ -38,7 +38,7 @@ class Reference(Unit):
         self.unit = unit
         per = unit or "1"
         self.output_units = (unit, f"{per}/s", f"{per}/s^2", f"{per}/s^3", f"{per}/s^4")
-        self._y = np.zeros(5)
+        self.y = np.zeros(5)
 
     def derivatives(self, t: float) -> tuple[float, float, float, float, float]:
         """(r, dr/dt, ..., d^4r/dt^4) at time ``t`` [s]."""
@@ -46,7 +46,7 @@ class Reference(Unit):
 
     def output(self, t: float, u: np.ndarray) -> np.ndarray:
         """The derivatives at ``t`` in the reused output buffer, shape (5,); ``u`` is unused."""
-        y = self._y
+        y = self.y
         y[0], y[1], y[2], y[3], y[4] = self.derivatives(t)
         return y
 

@@ -1,9 +1,10 @@
 """System: units plus connections "unit.port" → "unit.port", resolved to indices once.
 
 All unit outputs live in one float64 *bus* vector, unit after unit, followed by one constant slot
-per unconnected input (holding its default). Every input of every unit is then a fixed index into
-the bus, with an optional gain and offset, so the master's per-step work is ``np.take`` and slice
-copies only.
+per unconnected input (holding its default). Each unit is bound to its slice of the bus
+(:meth:`Unit.bind_outputs`), so outputs land there without a copy; every input is a fixed bus
+index with an optional gain and offset. Unconnected inputs are written into the unit's input
+buffer once; per step only connected inputs are copied (:meth:`System.gather`).
 
 Execution order: units without direct feedthrough first (their outputs depend on their state
 only), then the feedthrough units in topological order of their connections. A cycle through
@@ -51,7 +52,8 @@ class UnitWiring:
     in_index: np.ndarray      # (n_inputs,) bus indices
     in_gain: np.ndarray | None
     in_offset: np.ndarray | None
-    u: np.ndarray             # (n_inputs,) input buffer
+    u: np.ndarray             # (n_inputs,) input buffer; unconnected inputs hold their default
+    copies: tuple[tuple[int, int], ...]  # (input index, bus index) of the connected inputs
 
 
 class System:
@@ -150,23 +152,42 @@ class System:
                     gain.append(src[2])
                     offset.append(src[3])
             g, o = np.array(gain), np.array(offset)
+            scaled = not (np.all(g == 1.0) and np.all(o == 0.0))
+            connected = tuple((i, j) for i, j in enumerate(index) if j < n_out)
             wiring[u.name] = UnitWiring(
                 u, offsets[u.name], offsets[u.name] + len(u.outputs),
-                np.array(index, dtype=np.intp),
-                None if np.all(g == 1.0) else g, None if np.all(o == 0.0) else o,
-                np.zeros(len(u.inputs)))
+                np.array(index, dtype=np.intp), g if scaled else None, o if scaled else None,
+                _input_buffer(u),
+                # with a gain/offset every input is re-read, so the affine map applies once
+                tuple(enumerate(index)) if scaled else connected)
         unknown = sorted(set(defaults) - {f"{u.name}.{p}" for u in self.units for p in u.inputs})
         if unknown:
             raise WiringError(f"default for {unknown[0]!r}: no such unit input")
         bus = np.zeros(n_out + len(constants))
         bus[n_out:] = constants
+        for w in wiring.values():
+            np.take(bus, w.in_index, out=w.u)  # unconnected inputs never change: set them once
+            w.unit.bind_outputs(bus[w.out_begin:w.out_end])
         return wiring, n_out, bus
 
     def gather(self, w: UnitWiring) -> np.ndarray:
-        """The unit's current inputs from the bus, into its buffer."""
-        np.take(self.bus, w.in_index, out=w.u)
+        """The unit's current inputs from the bus, into its buffer (shape (n_inputs,))."""
+        bus, u = self.bus, w.u
+        for dst, src in w.copies:
+            u[dst] = bus[src]
         if w.in_gain is not None:
-            w.u *= w.in_gain
-        if w.in_offset is not None:
-            w.u += w.in_offset
-        return w.u
+            u *= w.in_gain
+            u += w.in_offset
+        return u
+
+
+def _input_buffer(unit: Unit) -> np.ndarray:
+    """The unit's own input array if it offers one (contiguous float64), else a new one."""
+    buf = getattr(unit, "input_buffer", None)
+    if buf is None:
+        return np.zeros(len(unit.inputs))
+    if not (isinstance(buf, np.ndarray) and buf.shape == (len(unit.inputs),)
+            and buf.dtype == np.float64):
+        raise WiringError(f"unit {unit.name!r}: input_buffer must be float64 of shape "
+                          f"({len(unit.inputs)},)")
+    return buf

@@ -8,6 +8,12 @@ Timing, per communication step k (t = k·dt):
      it returns y(t). A unit with ``feedthrough = False`` must not use ``u`` there.
   2. ``advance(t, dt, u)`` is called on every unit with the same ``u``; the unit moves its internal
      state from t to t + dt, holding ``u`` constant (zero-order hold).
+
+Buffers: the array ``output`` returns may be reused by the unit at its next call (the master
+copies it). To save that copy, the System hands each unit its slice of the signal bus with
+:meth:`Unit.bind_outputs`; a unit that writes its outputs into ``self.y`` and returns it is then
+copied nothing. A unit may likewise offer ``input_buffer``: the array the System gathers its
+inputs into (an FMU's ctypes-backed input array).
 """
 
 from __future__ import annotations
@@ -32,6 +38,14 @@ class Unit:
 
     def __init__(self, name: str):
         self.name = name
+
+    #: Output buffer, shape (len(outputs),); replaced by a view of the bus by bind_outputs.
+    y: np.ndarray
+
+    def bind_outputs(self, y: np.ndarray) -> None:
+        """Write outputs into ``y`` (a view of the system's bus) from now on."""
+        y[:] = getattr(self, "y", 0.0)
+        self.y = y
 
     def reset(self, t0: float, dt: float) -> None:
         """Return to the initial state at time ``t0`` [s] with communication step ``dt`` [s]."""

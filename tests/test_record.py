@@ -240,6 +240,7 @@ def test_killed_run_reads_up_to_last_chunk(tmp_path):
     block = 100  # message indexes smaller than the file buffer: they must be flushed explicitly
     bus = _bus(2 * block + 30)
     recorder = _record(path, bus, block_steps=block, close=False)  # two chunks, 30 rows buffered
+    recorder.flush()  # the writer thread has put both complete chunks on disk
     shutil.copy(path, copy)
     recorder.close("ok")
     data = copy.read_bytes()
