@@ -4,6 +4,8 @@
   info PLANT [--json]           fmu_src.plants.load_plant → states, inputs, outputs, parameters
   gen PLANT -o FILE [--set N=V] fmu_src.build.plant_fmu
   validate FILE.fmu             fmpy.validation.validate_fmu + an instantiate/doStep smoke test
+  lie PLANT [--output Y] [--state N=V] [--json]   cosim.cli.lie_report (fmu_src.lie)
+  linearize PLANT [--state N=V] [--input N=V] [--json]   cosim.cli.linearization
   run SCENARIO [-o] [--stop-time] [--step]   cosim.run
 
 Bad input is one line on stderr and exit code 2; no traceback.
@@ -142,6 +144,105 @@ def _summary(result) -> None:
         print(f"  {unit:12s} final: {cols}{more}")
 
 
+def _state_vector(model, assignments: dict[str, float]) -> np.ndarray:
+    """The plant's initial state with ``assignments`` (state name → value) applied."""
+    x = np.array(model.function("x0")(model.parameter_values)).ravel()
+    names = model.state_names
+    for name, value in assignments.items():
+        if name not in names:
+            raise CliError(f"--state {name}: plant {model.name!r} has no state {name!r}; "
+                           f"expected one of {names}")
+        x[names.index(name)] = value
+    return x
+
+
+def lie_report(plant_id: str, outputs: list[str] | None = None,
+               state: dict[str, float] | None = None) -> dict:
+    """Relative degrees, symbolic Lie terms and, at ``state``, b, A, det A, cond A."""
+    from fmu_src.lie import evaluate, lie_terms
+    from fmu_src.plants import load_plant
+    model = load_plant(plant_id)
+    terms = lie_terms(model, outputs or model.controlled_outputs)
+    controls = [s.name for s in model.inputs]
+    report = {
+        "plant": plant_id, "outputs": terms.outputs, "controls": controls,
+        "relative_degree": terms.relative_degree,
+        "symbolic": {name: {"xi": [str(e) for e in terms.xi[i]], "b": str(terms.b[i]),
+                            "A": [str(terms.A[i, j]) for j in range(len(controls))]}
+                     for i, name in enumerate(terms.outputs)},
+    }
+    if state is not None:
+        x = _state_vector(model, state)
+        ev = evaluate(model, terms, x)
+        report.update({"state": dict(zip(model.state_names, x.tolist())),
+                       "drift": ev["b"].tolist(), "decoupling_matrix": ev["A"].tolist(),
+                       "determinant": None if np.isnan(ev["det"]) else ev["det"],
+                       "condition_number": None if np.isinf(ev["cond"]) else ev["cond"]})
+    return report
+
+
+def cmd_lie(args) -> int:
+    state = _parse_assignments(args.state, "--state") if args.state else None
+    rep = lie_report(args.plant, args.output, state)
+    if args.json:
+        print(json.dumps(rep, indent=2))
+        return 0
+    print(f"{rep['plant']}: controlled outputs {rep['outputs']}, controls {rep['controls']}")
+    for i, name in enumerate(rep["outputs"]):
+        sym, r = rep["symbolic"][name], rep["relative_degree"][i]
+        print(f"\n{name}: relative degree {r}")
+        for k, e in enumerate(sym["xi"]):
+            print(f"  L_f^{k} {name} = {e}")
+        print(f"  b = L_f^{r} {name} = {sym['b']}")
+        for c, e in zip(rep["controls"], sym["A"]):
+            print(f"  A[{name},{c}] = L_g_{c} L_f^{r - 1} {name} = {e}")
+    if state is not None:
+        print(f"\nat {rep['state']}:")
+        print(f"  b(x) = {rep['drift']}")
+        print(f"  A(x) = {rep['decoupling_matrix']}")
+        print(f"  det A = {rep['determinant']}, cond A = {rep['condition_number']}")
+    return 0
+
+
+def linearization(plant_id: str, state: dict[str, float] | None = None,
+                  inputs: dict[str, float] | None = None) -> dict:
+    """A, B, C, D of the plant linearized at a state and input (python-control StateSpace)."""
+    from fmu_src.lie import linearize
+    from fmu_src.plants import load_plant
+    model = load_plant(plant_id)
+    x = _state_vector(model, state or {})
+    names = [s.name for s in model.inputs]
+    u = np.zeros(len(names))
+    for name, value in (inputs or {}).items():
+        if name not in names:
+            raise CliError(f"--input {name}: plant {plant_id!r} has no control input "
+                           f"{name!r}; expected one of {names}")
+        u[names.index(name)] = value
+    sys_ = linearize(model, x, u)
+    poles = np.linalg.eigvals(np.asarray(sys_.A))
+    return {"plant": plant_id, "states": model.state_names, "inputs": names,
+            "outputs": [o.signal.name for o in model.outputs],
+            "state": x.tolist(), "input": u.tolist(),
+            "A": np.asarray(sys_.A).tolist(), "B": np.asarray(sys_.B).tolist(),
+            "C": np.asarray(sys_.C).tolist(), "D": np.asarray(sys_.D).tolist(),
+            "poles": [[p.real, p.imag] for p in poles]}
+
+
+def cmd_linearize(args) -> int:
+    lin = linearization(args.plant, _parse_assignments(args.state, "--state"),
+                        _parse_assignments(args.input, "--input"))
+    if args.json:
+        print(json.dumps(lin, indent=2))
+        return 0
+    print(f"{lin['plant']} linearized at x = {lin['state']}, u = {lin['input']}")
+    print(f"states {lin['states']}, inputs {lin['inputs']}, outputs {lin['outputs']}")
+    with np.printoptions(precision=6, suppress=True, linewidth=120):
+        for key in "ABCD":
+            print(f"{key} =\n{np.array(lin[key])}")
+        print("poles [rad/s] =", np.array([complex(*p) for p in lin["poles"]]))
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="flexcosim", description="FMI co-simulation toolkit for "
                                  "flexible robots")
@@ -160,6 +261,20 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validate an FMU (fmpy) and smoke-test it")
     p.add_argument("fmu")
     p.set_defaults(fn=cmd_validate)
+    p = sub.add_parser("lie", help="relative degrees and feedback-linearization terms")
+    p.add_argument("plant")
+    p.add_argument("--output", action="append", metavar="NAME",
+                   help="controlled output (repeatable; default the plant's)")
+    p.add_argument("--state", action="append", metavar="NAME=VALUE",
+                   help="evaluate b, A, det A, cond A at this state (others: initial state)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(fn=cmd_lie)
+    p = sub.add_parser("linearize", help="A, B, C, D at an operating point")
+    p.add_argument("plant")
+    p.add_argument("--state", action="append", metavar="NAME=VALUE")
+    p.add_argument("--input", action="append", metavar="NAME=VALUE")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(fn=cmd_linearize)
     p = sub.add_parser("run", help="run a scenario file, recording to MCAP")
     p.add_argument("scenario")
     p.add_argument("-o", "--output", help="MCAP file (default: the scenario's run.output)")
@@ -172,11 +287,12 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from cosim.scenario import ScenarioError
+    from fmu_src.lie import RelativeDegreeError
     from fmu_src.plants import UnknownPlantError
     args = parser().parse_args(argv)
     try:
         return args.fn(args)
-    except (CliError, ScenarioError, UnknownPlantError, KeyError, ValueError,
+    except (CliError, ScenarioError, UnknownPlantError, RelativeDegreeError, KeyError, ValueError,
             FileNotFoundError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         print(f"flexcosim: error: {msg}", file=sys.stderr)

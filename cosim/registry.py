@@ -5,11 +5,13 @@ from __future__ import annotations
 import importlib
 import inspect
 
+from controllers.feedback_linearization import FeedbackLinearization
 from controllers.pid import PID
 from cosim.references import REFERENCES
 from cosim.unit import Unit
 
-UNIT_TYPES: dict[str, type[Unit]] = {**REFERENCES, "pid": PID}
+UNIT_TYPES: dict[str, type[Unit]] = {**REFERENCES, "pid": PID,
+                                     "feedback_linearization": FeedbackLinearization}
 
 
 def unit_class(type_name: str) -> type[Unit]:

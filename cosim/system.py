@@ -90,10 +90,37 @@ class System:
                                f"{port!r}; its {role}s are {list(ports)}")
         return unit, ports.index(port)
 
+    def _expand(self, c: Connection) -> list[Connection]:
+        """"a.pre* -> b.other*" connects each output of a starting with "pre" to the input of
+        b named "other" + the same remainder, where b has it; at least one pair must match."""
+        if not c.source.endswith("*") and not c.target.endswith("*"):
+            return [c]
+        if not (c.source.endswith("*") and c.target.endswith("*")):
+            raise WiringError(f"connection {c.source!r} -> {c.target!r}: a wildcard '*' must "
+                              "end both sides")
+        src_unit, src_pre = split_port(c.source[:-1] + "_", "connection source")
+        dst_unit, dst_pre = split_port(c.target[:-1] + "_", "connection target")
+        src_pre, dst_pre = src_pre[:-1], dst_pre[:-1]
+        for unit_name, kind in ((src_unit, "source"), (dst_unit, "target")):
+            if unit_name not in self.by_name:
+                raise WiringError(f"connection {kind} {getattr(c, kind)!r}: unknown unit "
+                                  f"{unit_name!r}; expected one of {sorted(self.by_name)}")
+        targets = set(self.by_name[dst_unit].inputs)
+        pairs = [Connection(f"{src_unit}.{port}", f"{dst_unit}.{dst_pre}{port[len(src_pre):]}",
+                            c.gain, c.offset)
+                 for port in self.by_name[src_unit].outputs if port.startswith(src_pre)
+                 and dst_pre + port[len(src_pre):] in targets]
+        if not pairs:
+            raise WiringError(f"connection {c.source!r} -> {c.target!r} matches no pair of "
+                              f"ports; outputs of {src_unit!r}: "
+                              f"{list(self.by_name[src_unit].outputs)}, inputs of "
+                              f"{dst_unit!r}: {list(self.by_name[dst_unit].inputs)}")
+        return pairs
+
     def _resolve(self, connections: list[Connection]) -> dict[tuple[str, int], tuple]:
         """(target unit, input index) → (source unit, output index, gain, offset)."""
         sources: dict[tuple[str, int], tuple] = {}
-        for c in connections:
+        for c in (e for c in connections for e in self._expand(c)):
             src_unit, src_i = self._port(c.source, "source")
             dst_unit, dst_i = self._port(c.target, "target")
             key = (dst_unit.name, dst_i)

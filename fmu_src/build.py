@@ -22,6 +22,8 @@ import fmpy
 
 from fmu_src import codegen
 from fmu_src.lagrange import PlantModel
+from fmu_src.deviations import with_deviations
+from fmu_src.lie_outputs import with_lie_outputs
 from fmu_src.model_description import model_description_xml
 from fmu_src.plants import load_plant
 
@@ -85,9 +87,18 @@ def compile_binary(sources: Path, library: Path) -> None:
         raise BuildError(f"gcc failed building {library.name}:\n{proc.stderr}")
 
 
+def exported_model(model: PlantModel) -> PlantModel:
+    """The model as its FMU exposes it: true-plant deviations ``delta.*`` of its parameters,
+    its outputs, and the Lie outputs of the nominal model."""
+    return with_lie_outputs(with_deviations(model), nominal=model)[0]
+
+
 def build_fmu(model: PlantModel, path: Path | str) -> Path:
     """Build the FMI 2.0 co-simulation FMU of ``model`` at ``path``; returns ``path``."""
-    path = Path(path)
+    return _build(exported_model(model), Path(path))
+
+
+def _build(model: PlantModel, path: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="flexcosim-build-") as tmp:
         root = Path(tmp)
         token = write_sources(model, root / "sources")
@@ -120,11 +131,12 @@ def plant_fmu(plant_id: str, parameters: dict[str, float] | None = None,
     model = load_plant(plant_id, **(options or {}))
     if parameters:
         model = model.with_values(parameters)
+    model = exported_model(model)
     with tempfile.TemporaryDirectory(prefix="flexcosim-key-") as tmp:
         token = write_sources(model, Path(tmp))
     cached = cache_dir() / "fmus" / token.strip("{}") / f"{plant_id}.fmu"
     if not cached.exists():
-        build_fmu(model, cached)
+        _build(model, cached)
     if output is None:
         return cached
     output = Path(output)

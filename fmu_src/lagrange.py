@@ -121,6 +121,8 @@ class PlantModel:
     h: ca.SX
     x0: ca.SX
     energy: ca.SX
+    #: Outputs to feedback-linearize (one per control input); None: the first nu outputs.
+    controlled_outputs: list[str] | None = None
 
     @property
     def nx(self) -> int:
@@ -197,6 +199,7 @@ class PlantBuilder:
         self.D = ca.SX(0)
         self.Q: ca.SX | None = None
         self.solver = {"method": "rk4", "step": 5e-4}
+        self.controlled_outputs: list[str] | None = None
 
     # --- symbols -------------------------------------------------------------------------
     def parameter(self, name: str, value: float, unit: str, description: str, **kw) -> ca.SX:
@@ -311,5 +314,5 @@ class PlantBuilder:
             x=x, u=u, d=d, p=p, M=M, c=c, G=G, dissipation_force=Dq, Q=Q,
             f=ca.simplify(f), g=ca.simplify(g), g_d=ca.simplify(g_d),
             h=ca.vertcat(*[o.expr for o in self._outputs]), x0=ca.vertcat(*x0),
-            energy=self.T + self.V,
+            energy=self.T + self.V, controlled_outputs=self.controlled_outputs,
         )
