@@ -59,7 +59,7 @@ def test_validate_fmu_reports_no_problems(flexible_joint_fmu):
 
 def test_fmu_matches_scipy_radau_over_5_s(flexible_joint_fmu):
     inputs = input_sequence(N)
-    y_fmu = fmpy_trajectory(flexible_joint_fmu, inputs)
+    y_fmu = fmpy_trajectory(flexible_joint_fmu, inputs)[:, :4]  # q, q_dot, qm, qm_dot
     y_ref = scipy_trajectory(inputs)
     assert y_fmu.shape == y_ref.shape == (N + 1, 4)
     scale = np.abs(y_ref).max(axis=0)
@@ -108,7 +108,8 @@ def test_libcosim_gives_the_same_outputs_as_fmpy(flexible_joint_fmu):
     ex.add_observer(obs)
     man = CosimManipulator.create_override()
     ex.add_manipulator(man)
-    out_vr = [vr[name] for name in OUTPUTS]
+    out_vr = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    assert len(out_vr) == y_fmpy.shape[1]  # every output, the Lie terms included
     in_vr = [vr["u"], vr["delta1"], vr["delta2"]]
     y_cosim = []
     for k in range(n):
