@@ -65,10 +65,24 @@ def _channels(system: System) -> list[ChannelSpec]:
     return specs
 
 
-def run_system(system: System, stop_time: float, output: str | Path, step: float = DEFAULT_STEP,
-               metadata: dict[str, dict[str, str]] | None = None,
+class _Counter:
+    """Stands in for the Recorder when a run records nothing (benchmarks): counts steps."""
+
+    def __init__(self):
+        self.steps = 0
+
+    def append(self, bus: np.ndarray) -> None:
+        self.steps += 1
+
+    def close(self, status: str, reason: str = "", extra: dict | None = None) -> None:
+        pass
+
+
+def run_system(system: System, stop_time: float, output: str | Path | None,
+               step: float = DEFAULT_STEP, metadata: dict[str, dict[str, str]] | None = None,
                progress: bool = False) -> RunResult:
-    """Run ``system`` from 0 to ``stop_time`` [s] at communication ``step`` [s] into ``output``.
+    """Run ``system`` from 0 to ``stop_time`` [s] at communication ``step`` [s] into ``output``
+    (an MCAP file; None records nothing, for benchmarks).
 
     Never raises for a failure inside the run: the result's ``status``/``reason``/``error`` say
     what happened, and the file holds every sample up to it.
@@ -80,9 +94,12 @@ def run_system(system: System, stop_time: float, output: str | Path, step: float
     n_steps = int(round(stop_time / step))
     if abs(n_steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
         raise ValueError(f"stop_time {stop_time} s is not a whole number of steps of {step} s")
-    output = Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    recorder = Recorder(output, step, _channels(system), metadata or {})
+    if output is None:
+        recorder = _Counter()
+    else:
+        output = Path(output)
+        output.parent.mkdir(parents=True, exist_ok=True)
+        recorder = Recorder(output, step, _channels(system), metadata or {})
     status, reason, error, k = "completed", f"reached stop time {stop_time} s", None, 0
     previous = signal.getsignal(signal.SIGTERM)
     started = _time.perf_counter()
@@ -112,7 +129,7 @@ def _raise_interrupted(signum, frame):
     raise RunInterrupted()
 
 
-def _loop(system: System, recorder: Recorder, n_steps: int, dt: float, progress: bool) -> int:
+def _loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float, progress: bool) -> int:
     """Steps k = 0 … n_steps (n_steps + 1 samples: t = 0 … stop_time); returns samples made.
 
     Inputs of non-feedthrough units are gathered after all outputs at t are on the bus and
@@ -157,7 +174,7 @@ def _loop(system: System, recorder: Recorder, n_steps: int, dt: float, progress:
     return n_steps + 1
 
 
-def _multirate_loop(system: System, recorder: Recorder, n_steps: int, dt: float,
+def _multirate_loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float,
                     progress: bool) -> int:
     """As :func:`_loop`, for systems with units of period p > 1: such a unit outputs and
     advances (by p·dt) only at k % p == 0 and holds its outputs in between."""

@@ -37,16 +37,16 @@ def run_metadata(system: System, scenario: Scenario | None) -> dict[str, dict[st
 
 def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | None = None,
         output: str | Path | None = None, step: float | None = None,
-        progress: bool = False) -> RunResult:
+        progress: bool = False, record: bool = True) -> RunResult:
     """Run a scenario (file or parsed) or a System; arguments override the scenario's settings.
 
     Returns a RunResult (``.status``, ``.reason``, ``.read()``); the MCAP file is complete
-    whatever the status.
+    whatever the status. ``record=False`` writes no file (for benchmarks).
     """
     scenario = None
     if isinstance(scenario_or_system, System):
         system = scenario_or_system
-        if stop_time is None or output is None:
+        if stop_time is None or (output is None and record):
             raise ValueError("running a System needs stop_time and output")
     else:
         scenario = (scenario_or_system if isinstance(scenario_or_system, Scenario)
@@ -54,5 +54,5 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         system = scenario.build_system()
     stop = stop_time if stop_time is not None else scenario.stop_time
     dt = step if step is not None else (scenario.step if scenario else DEFAULT_STEP)
-    out = Path(output) if output is not None else scenario.output
+    out = None if not record else Path(output) if output is not None else scenario.output
     return run_system(system, stop, out, dt, run_metadata(system, scenario), progress)

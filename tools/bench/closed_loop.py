@@ -31,7 +31,7 @@ def main() -> None:
     steps = int(round(args.stop_time / STEP))
     fmu = plant_fmu("flexible_joint")
     scenario = load_scenario(SCENARIO)
-    ours, theirs = [], []
+    ours, bare, theirs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.repeat):
             t0 = time.perf_counter()
@@ -39,13 +39,19 @@ def main() -> None:
             ours.append(time.perf_counter() - t0)
             assert result.status == "completed", result.reason
             t0 = time.perf_counter()
+            cosim.run(scenario, stop_time=args.stop_time, record=False)
+            bare.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
             simulate_fmu(str(fmu), stop_time=args.stop_time, output_interval=STEP)
             theirs.append(time.perf_counter() - t0)
         size = (Path(tmp) / "run.mcap").stat().st_size
-    a, b = min(ours), min(theirs)
+    a, b, c = min(ours), min(theirs), min(bare)
     print(f"{steps} steps of {STEP * 1e3:g} ms ({args.stop_time:g} s), best of {args.repeat}")
     print(f"closed loop (plant FMU + PID + sine + MCAP, {size / 1e6:.1f} MB): "
           f"{a:.2f} s = {1e6 * a / steps:.2f} us/step")
+    print(f"closed loop without recording:                         "
+          f"{c:.2f} s = {1e6 * c / steps:.2f} us/step (recording: {100 * (a - c) / a:.0f} % "
+          "of the step)")
     print(f"fmpy simulate_fmu (plant FMU alone):                   "
           f"{b:.2f} s = {1e6 * b / steps:.2f} us/step")
     print(f"ratio closed-loop / fmpy: {a / b:.3f}  (target <= 1.0)")
