@@ -7,11 +7,13 @@ import inspect
 
 from controllers.feedback_linearization import FeedbackLinearization
 from controllers.pid import PID
+from cosim.actuators import Saturation
 from cosim.references import REFERENCES
 from cosim.unit import Unit
 
 UNIT_TYPES: dict[str, type[Unit]] = {**REFERENCES, "pid": PID,
-                                     "feedback_linearization": FeedbackLinearization}
+                                     "feedback_linearization": FeedbackLinearization,
+                                     "saturation": Saturation}
 
 
 def unit_class(type_name: str) -> type[Unit]:
