@@ -2,7 +2,8 @@
 
 ``generate(model, directory)`` writes
   ``plant_casadi.c/.h``  the CasADi functions ``plant_rhs``, ``plant_outputs``, ``plant_x0``,
-                         ``plant_limits`` (signatures in runtime/fcs_model.h);
+                         ``plant_limits``, ``plant_jac_rhs``, ``plant_jac_outputs``
+                         (signatures in runtime/fcs_model.h);
   ``model.c``            the const ``fcs_model`` table: sizes, one FcsVariable per value reference.
 
 The value-reference layout (time, parameters, runtime parameters, inputs, outputs) is defined
@@ -64,18 +65,23 @@ def variables(model: PlantModel) -> list[Variable]:
 
 
 def casadi_functions(model: PlantModel) -> list[ca.Function]:
-    """The four generated functions, arguments as in runtime/fcs_model.h."""
+    """The generated functions, arguments as in runtime/fcs_model.h."""
     x, p = model.x, model.p
     u_all = ca.vertcat(model.u, model.d)
     lim = model.limits
     limit_rows = (ca.vertcat(*[L.expr for L in lim], *[L.lo for L in lim], *[L.hi for L in lim])
                   if lim else ca.SX(0, 1))
     dense = ca.densify  # the runtime reads every output entry: no structural zeros
+    xu = ca.vertcat(x, u_all)
     return [
         ca.Function("plant_rhs", [x, u_all, p], [dense(model.rhs)]),
         ca.Function("plant_outputs", [x, u_all, p], [dense(model.h)]),
         ca.Function("plant_x0", [p], [dense(model.x0)]),
         ca.Function("plant_limits", [x, p], [dense(limit_rows)]),
+        # column-major dense Jacobians w.r.t. [x; u]: the implicit solver reads the first nx
+        # columns of jac_rhs; directional derivatives use both
+        ca.Function("plant_jac_rhs", [x, u_all, p], [dense(ca.jacobian(model.rhs, xu))]),
+        ca.Function("plant_jac_outputs", [x, u_all, p], [dense(ca.jacobian(model.h, xu))]),
     ]
 
 
@@ -127,6 +133,8 @@ const FcsModel fcs_model = {{
     {{plant_outputs, plant_outputs_work}},
     {{plant_x0, plant_x0_work}},
     {{plant_limits, plant_limits_work}},
+    {{plant_jac_rhs, plant_jac_rhs_work}},
+    {{plant_jac_outputs, plant_jac_outputs_work}},
 }};
 """
 

@@ -21,7 +21,8 @@ void fcs_log(FcsInstance *inst, FcsStatus status, const char *category, const ch
 /* Largest work sizes over all generated functions. */
 static void work_sizes(const FcsModel *m, fcs_int *sz_arg, fcs_int *sz_res, fcs_int *sz_iw,
                        fcs_int *sz_w) {
-    const FcsFunction *fns[] = {&m->rhs, &m->outputs, &m->x0, &m->limits};
+    const FcsFunction *fns[] = {&m->rhs, &m->outputs, &m->x0, &m->limits, &m->jac_rhs,
+                                &m->jac_outputs};
     size_t i;
     *sz_arg = *sz_res = *sz_iw = *sz_w = 0;
     for (i = 0; i < sizeof fns / sizeof fns[0]; i++) {

@@ -59,6 +59,10 @@ typedef struct {
     FcsFunction outputs;                /* (x, u, p) -> y */
     FcsFunction x0;                     /* (p) -> x(0) */
     FcsFunction limits;                 /* (x, p) -> [value; lo; hi] rows, 3*nlim */
+    FcsFunction jac_rhs;                /* (x, u, p) -> d xdot / d [x; u], nx x (nx+nu),
+                                           dense, column-major */
+    FcsFunction jac_outputs;            /* (x, u, p) -> d y / d [x; u], ny x (nx+nu), dense,
+                                           column-major */
 } FcsModel;
 
 /* Defined by the generated model.c */
