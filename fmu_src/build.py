@@ -28,8 +28,8 @@ from fmu_src.model_description import model_description_xml
 from fmu_src.plants import load_plant
 
 RUNTIME_DIR = Path(__file__).parent / "runtime"
-RUNTIME_SOURCES = ("fcs_instance.c", "fcs_solver.c", "fmi2_cs.c")
-RUNTIME_HEADERS = ("fcs_model.h", "fcs_instance.h", "fcs_solver.h")
+RUNTIME_SOURCES = ("fcs_instance.c", "fcs_linalg.c", "fcs_solver.c", "fmi2_cs.c")
+RUNTIME_HEADERS = ("fcs_model.h", "fcs_instance.h", "fcs_linalg.h", "fcs_solver.h")
 CFLAGS = ("-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-std=c99",
           "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 PLATFORM_DIR = "linux64"

@@ -21,10 +21,46 @@ import casadi as ca
 
 from fmu_src.lagrange import PlantModel
 
-#: Runtime parameters: name, unit, description (order fixed by FCS_RUNTIME_* in fcs_model.h).
+#: Embedded solvers: name in a plant's ``solver["method"]`` → value of the runtime parameter
+#: ``solver.method`` (FCS_SOLVER_* in runtime/fcs_solver.h; see docs/solvers.md).
+SOLVER_METHODS = {"rk4": 0, "radau_iia": 1}
+
+
+@dataclass(frozen=True)
+class RuntimeParameter:
+    """A fixed FMU parameter of the runtime, its start value from the plant's ``solver[key]``."""
+
+    name: str
+    unit: str
+    description: str
+    key: str
+    lower: float = -math.inf
+    upper: float = math.inf
+    positive: bool = False
+
+
+#: Runtime parameters, in the order fixed by FCS_RUNTIME_* in fcs_model.h.
 RUNTIME_PARAMETERS = (
-    ("solver.step", "s", "largest internal step of the embedded fixed-step solver"),
+    RuntimeParameter("solver.step", "s", "largest internal step of the embedded fixed-step "
+                     "solver: each doStep takes ceil(h / solver.step) equal sub-steps", "step",
+                     positive=True),
+    RuntimeParameter("solver.method", "", "embedded solver: "
+                     + ", ".join(f"{code} = {name}" for name, code in SOLVER_METHODS.items())
+                     + " (explicit Runge-Kutta 4; implicit 3-stage Radau IIA, order 5, "
+                     "Newton on the generated Jacobian)", "method",
+                     lower=min(SOLVER_METHODS.values()), upper=max(SOLVER_METHODS.values())),
 )
+
+
+def runtime_start(model: PlantModel, prm: RuntimeParameter) -> float:
+    """Start value of a runtime parameter from ``model.solver`` (method names → codes)."""
+    value = model.solver[prm.key]
+    if prm.key != "method":
+        return float(value)
+    if value not in SOLVER_METHODS:
+        raise ValueError(f"plant {model.name!r}: solver method {value!r} is unknown; expected "
+                         f"one of {sorted(SOLVER_METHODS)}")
+    return float(SOLVER_METHODS[value])
 
 
 @dataclass(frozen=True)
@@ -49,10 +85,9 @@ def variables(model: PlantModel) -> list[Variable]:
         out.append(Variable(prm.name, "parameter", "tunable" if prm.tunable else "fixed",
                             prm.value, prm.unit, prm.description, prm.lower, prm.upper,
                             prm.positive))
-    solver_values = {"solver.step": model.solver["step"]}
-    for name, unit, description in RUNTIME_PARAMETERS:
-        out.append(Variable(name, "parameter", "fixed", solver_values[name], unit, description,
-                            positive=True))
+    for prm in RUNTIME_PARAMETERS:
+        out.append(Variable(prm.name, "parameter", "fixed", runtime_start(model, prm), prm.unit,
+                            prm.description, prm.lower, prm.upper, prm.positive))
     for sig in model.inputs:
         out.append(Variable(sig.name, "input", "continuous", 0.0, sig.unit, sig.description))
     for sig in model.disturbances:

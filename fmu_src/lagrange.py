@@ -2,15 +2,20 @@
 
 A plant module describes its robot with a :class:`PlantBuilder`: generalized coordinates, named
 parameters, control inputs u and disturbance inputs d, kinetic energy T(q, q'), potential energy
-V(q), Rayleigh dissipation D(q, q') and generalized forces Q(q, q', u, d) (affine in u and d).
-:meth:`PlantBuilder.derive` forms
+V(q), Rayleigh dissipation D(q, q') and generalized forces Q(q, q', z, u, d) (affine in u and
+d). Optional first-order states z (e.g. a motor current) have their own equations
+z' = r(q, q', z, u, d) (affine in u and d). :meth:`PlantBuilder.derive` forms
 
-    M(q) q'' + c(q, q') + G(q) + ∂D/∂q' = Q(q, q', u, d)
+    M(q) q'' + c(q, q') + G(q) + ∂D/∂q' = Q(q, q', z, u, d)
 
 with M = ∂²T/∂q'², c = (∂²T/∂q'∂q) q' − ∂T/∂q, G = ∂V/∂q, and the first-order state space with
-x = [q; q'] (all positions, then all velocities):
+x = [q; q'; z] (all positions, then all velocities, then the first-order states):
 
     x' = f(x) + g(x) u + g_d(x) d,      y = h(x).
+
+A coordinate may have its Euler–Lagrange equation formed from energies of its own
+(:meth:`PlantBuilder.own_equation`): the rest of the system then does not act back on it
+(a one-way coupling such as an imposed hub motion), and M is no longer symmetric.
 
 Nothing here knows about any particular plant.
 """
@@ -66,6 +71,16 @@ class Coordinate:
 
 
 @dataclass(frozen=True)
+class FirstOrderState:
+    """A state z with a first-order equation z' = rate, appended after [q; q'] in x."""
+
+    name: str
+    unit: str
+    description: str
+    sym: ca.SX = field(compare=False)
+
+
+@dataclass(frozen=True)
 class Output:
     """An output y_i = h_i(x, p) with its port description."""
 
@@ -93,8 +108,9 @@ class RangeLimit:
 class PlantModel:
     """The derived plant: symbols, expressions and CasADi Functions of every piece.
 
-    Shapes: x (nx,), u (nu,), d (nd,), p (np,), f (nx,), g (nx, nu), g_d (nx, nd), h (ny,).
-    Functions take (x, p) or (x, u, d, p) as noted on each attribute.
+    Shapes: x (nx,) = [q (nq,); q' (nq,); z (nx − 2 nq,)], u (nu,), d (nd,), p (np,), f (nx,),
+    g (nx, nu), g_d (nx, nd), h (ny,). Functions take (x, p) or (x, u, d, p) as noted on each
+    attribute.
     """
 
     name: str
@@ -123,18 +139,27 @@ class PlantModel:
     energy: ca.SX
     #: Outputs to feedback-linearize (one per control input); None: the first nu outputs.
     controlled_outputs: list[str] | None = None
+    #: First-order states z, in their order in x after [q; q'].
+    first_order: list[FirstOrderState] = field(default_factory=list)
 
     @property
     def nx(self) -> int:
         return self.x.numel()
 
     @property
+    def nq(self) -> int:
+        """Number of generalized coordinates."""
+        return len(self.coordinates)
+
+    @property
     def state_names(self) -> list[str]:
-        return [c.name for c in self.coordinates] + [f"{c.name}_dot" for c in self.coordinates]
+        return ([c.name for c in self.coordinates] + [f"{c.name}_dot" for c in self.coordinates]
+                + [z.name for z in self.first_order])
 
     @property
     def state_units(self) -> list[str]:
-        return [c.unit for c in self.coordinates] + [c.rate_unit for c in self.coordinates]
+        return ([c.unit for c in self.coordinates] + [c.rate_unit for c in self.coordinates]
+                + [z.unit for z in self.first_order])
 
     @property
     def parameter_values(self) -> list[float]:
@@ -190,6 +215,9 @@ class PlantBuilder:
         self._parameters: list[Parameter] = []
         self._psyms: list[ca.SX] = []
         self._coordinates: list[Coordinate] = []
+        self._first_order: list[FirstOrderState] = []
+        self._rates: dict[str, ca.SX] = {}
+        self._own_energies: dict[str, tuple[ca.SX, ca.SX, ca.SX]] = {}
         self._inputs: list[tuple[Signal, ca.SX]] = []
         self._disturbances: list[tuple[Signal, ca.SX]] = []
         self._outputs: list[Output] = []
@@ -216,6 +244,31 @@ class PlantBuilder:
         c = Coordinate(name, unit, description, ca.SX.sym(name), ca.SX.sym(f"{name}_dot"))
         self._coordinates.append(c)
         return c
+
+    def first_order_state(self, name: str, unit: str, description: str) -> ca.SX:
+        """Declare a first-order state z (after [q; q'] in x) and return its SX symbol; give its
+        equation with :meth:`rate`. Q, V, D and the outputs may use it; T may not."""
+        self._check_name(name, coordinate=True)
+        z = FirstOrderState(name, unit, description, ca.SX.sym(name))
+        self._first_order.append(z)
+        return z.sym
+
+    def rate(self, state: ca.SX, expr) -> None:
+        """z' = expr(q, q', z, u, d, p) for a first-order state z (affine in u and d)."""
+        found = [z for z in self._first_order if ca.is_equal(z.sym, state)]
+        if not found:
+            raise ValueError(f"plant {self.name!r}: rate() of {state}, which is not a "
+                             "first-order state of this plant")
+        self._rates[found[0].name] = ca.SX(expr)
+
+    def own_equation(self, coordinate: Coordinate, T=0, V=0, D=0) -> None:
+        """Form the Euler–Lagrange equation of ``coordinate`` from the energies T, V, D given
+        here instead of the plant's (its generalized force stays Q). The other coordinates do
+        not act back on it unless these energies couple them: e.g. a hub whose motion is
+        imposed on a beam that does not react on it."""
+        if coordinate not in self._coordinates:
+            raise ValueError(f"plant {self.name!r}: own_equation() of an undeclared coordinate")
+        self._own_energies[coordinate.name] = (ca.SX(T), ca.SX(V), ca.SX(D))
 
     def input(self, name: str, unit: str, description: str) -> ca.SX:
         """Declare a control input (enters g(x) u)."""
@@ -246,8 +299,9 @@ class PlantBuilder:
     def _check_name(self, name: str, coordinate: bool = False) -> None:
         """FMU variables (parameters, inputs, outputs) and coordinates are two namespaces."""
         if coordinate:
-            taken = {c.name for c in self._coordinates} | {f"{c.name}_dot"
-                                                           for c in self._coordinates}
+            taken = ({c.name for c in self._coordinates}
+                     | {f"{c.name}_dot" for c in self._coordinates}
+                     | {z.name for z in self._first_order})
         else:
             taken = ({p.name for p in self._parameters}
                      | {s.name for s, _ in self._inputs + self._disturbances}
@@ -267,36 +321,49 @@ class PlantBuilder:
             raise ValueError(f"plant {self.name!r} declares no coordinates")
         q = ca.vertcat(*[c.pos for c in coords])
         qd = ca.vertcat(*[c.vel for c in coords])
-        x = ca.vertcat(q, qd)
+        z = ca.vertcat(*[s.sym for s in self._first_order])
+        x = ca.vertcat(q, qd, z)
         u = ca.vertcat(*[s for _, s in self._inputs])
         d = ca.vertcat(*[s for _, s in self._disturbances])
         n = q.numel()
         Q = ca.SX.zeros(n) if self.Q is None else ca.vertcat(self.Q)
         if Q.shape != (n, 1):
             raise ValueError(f"plant {self.name!r}: Q has shape {Q.shape}, expected ({n}, 1)")
+        missing = [s.name for s in self._first_order if s.name not in self._rates]
+        if missing:
+            raise ValueError(f"plant {self.name!r}: first-order state {missing[0]!r} has no "
+                             "rate()")
+        if z.numel() and any(ca.depends_on(T, z) for T in
+                             [self.T] + [e[0] for e in self._own_energies.values()]):
+            raise ValueError(f"plant {self.name!r}: the kinetic energy depends on a first-order "
+                             "state")
 
-        dT_dqd = ca.gradient(self.T, qd)
-        M = ca.jacobian(dT_dqd, qd)
-        c = ca.mtimes(ca.jacobian(dT_dqd, q), qd) - ca.gradient(self.T, q)
-        G = ca.gradient(self.V, q)
-        Dq = ca.gradient(self.D, qd)
+        M, c, G, Dq = _lagrange_terms(self.T, self.V, self.D, q, qd)
+        for k, cc in enumerate(coords):
+            if cc.name in self._own_energies:
+                own = _lagrange_terms(*self._own_energies[cc.name], q, qd)
+                for full, row in zip((M, c, G, Dq), own):
+                    full[k, :] = row[k, :]
         uw = ca.vertcat(u, d)
-        B_all = ca.jacobian(Q, uw) if uw.numel() else ca.SX.zeros(n, 0)
+        rates = ca.vertcat(*[self._rates[s.name] for s in self._first_order])
+        forces = ca.vertcat(Q, rates)  # the parts of the state space that take the inputs
+        B_all = ca.jacobian(forces, uw) if uw.numel() else ca.SX.zeros(forces.numel(), 0)
         if uw.numel() and ca.depends_on(B_all, uw):
-            raise ValueError(f"plant {self.name!r}: generalized forces Q are not affine in the "
-                             "inputs and disturbances")
-        Q0 = ca.substitute(Q, uw, ca.DM.zeros(uw.numel())) if uw.numel() else Q
-        Minv_rhs = ca.solve(M, ca.horzcat(Q0 - c - G - Dq, B_all))
-        qdd0 = Minv_rhs[:, 0]
-        B_qdd = Minv_rhs[:, 1:]
+            raise ValueError(f"plant {self.name!r}: generalized forces Q or first-order rates "
+                             "are not affine in the inputs and disturbances")
+        forces0 = (ca.substitute(forces, uw, ca.DM.zeros(uw.numel())) if uw.numel()
+                   else forces)
+        Minv_rhs = ca.solve(M, ca.horzcat(forces0[:n, :] - c - G - Dq, B_all[:n, :]))
         nu = u.numel()
-        f = ca.vertcat(qd, qdd0)
-        g = ca.vertcat(ca.SX.zeros(n, nu), B_qdd[:, :nu])
-        g_d = ca.vertcat(ca.SX.zeros(n, d.numel()), B_qdd[:, nu:])
+        f = ca.vertcat(qd, Minv_rhs[:, 0], forces0[n:, :])
+        B_x = ca.vertcat(ca.SX.zeros(n, uw.numel()), Minv_rhs[:, 1:], B_all[n:, :])
+        g, g_d = B_x[:, :nu], B_x[:, nu:]
 
         initial_state = dict(initial_state or {})
-        names = [cc.name for cc in coords] + [f"{cc.name}_dot" for cc in coords]
-        units = [cc.unit for cc in coords] + [cc.rate_unit for cc in coords]
+        names = ([cc.name for cc in coords] + [f"{cc.name}_dot" for cc in coords]
+                 + [s.name for s in self._first_order])
+        units = ([cc.unit for cc in coords] + [cc.rate_unit for cc in coords]
+                 + [s.unit for s in self._first_order])
         unknown = sorted(set(initial_state) - set(names))
         if unknown:
             raise KeyError(f"plant {self.name!r}: initial state names unknown state "
@@ -315,4 +382,14 @@ class PlantBuilder:
             f=ca.simplify(f), g=ca.simplify(g), g_d=ca.simplify(g_d),
             h=ca.vertcat(*[o.expr for o in self._outputs]), x0=ca.vertcat(*x0),
             energy=self.T + self.V, controlled_outputs=self.controlled_outputs,
+            first_order=list(self._first_order),
         )
+
+
+def _lagrange_terms(T: ca.SX, V: ca.SX, D: ca.SX, q: ca.SX, qd: ca.SX
+                    ) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """M (n, n), c (n,), G (n,), ∂D/∂q' (n,) of the energies T, V, D in coordinates q (n,)."""
+    dT_dqd = ca.gradient(T, qd)
+    M = ca.jacobian(dT_dqd, qd)
+    c = ca.mtimes(ca.jacobian(dT_dqd, q), qd) - ca.gradient(T, q)
+    return M, c, ca.gradient(V, q), ca.gradient(D, qd)

@@ -18,7 +18,8 @@ Decisions:
   structural zero moves on to order k + 1), else numerically at ``samples`` states from
   :func:`sample_states`, drawn at the parameter defaults with ``numpy.random.default_rng(seed)``:
   the initial state x0(p) first (so a singularity at x0 is caught), then x0 + U(−1, 1) per
-  position (in the coordinate's unit, rad or m) and x0 + U(−1, 1) per velocity (unit/s),
+  position (in the coordinate's unit, rad or m), per velocity (unit/s) and per first-order
+  state (its unit, e.g. A),
   rejecting any draw outside a PlantModel.limits range (of either severity); the spread halves
   when too few draws are kept.
 * Tolerance: at a sample, an entry e counts as zero when |e| ≤ RTOL · m(e), RTOL = 1e-9, where
@@ -49,6 +50,7 @@ RTOL = 1e-9             # relative zero tolerance, see the module docstring
 SAMPLES = 16            # sample states, x0 included
 POSITION_SPREAD = 1.0   # rad or m, ± around x0
 VELOCITY_SPREAD = 1.0   # rad/s or m/s, ± around x0
+FIRST_ORDER_SPREAD = 1.0  # first-order states (e.g. a current in A), ± around x0
 MAX_HALVINGS = 20       # spread halvings before sample_states gives up
 
 
@@ -122,8 +124,9 @@ def sample_states(model: PlantModel, samples: int = SAMPLES, seed: int = 0) -> n
     if violated(x0) is not None:
         raise ValueError(f"plant {model.name!r}: the default initial state {x0.tolist()} is "
                          f"outside the limit on {violated(x0)}")
-    nq = model.nx // 2
-    spread = np.r_[np.full(nq, POSITION_SPREAD), np.full(nq, VELOCITY_SPREAD)]
+    nq = model.nq
+    spread = np.r_[np.full(nq, POSITION_SPREAD), np.full(nq, VELOCITY_SPREAD),
+                   np.full(model.nx - 2 * nq, FIRST_ORDER_SPREAD)]
     rng = np.random.default_rng(seed)
     found = [x0]
     for _ in range(MAX_HALVINGS):

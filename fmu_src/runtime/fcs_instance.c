@@ -51,14 +51,15 @@ FcsInstance *fcs_instance_new(const char *name, FcsLogFn log, void *env, const v
     inst->values = calloc((size_t)m->n_vars, sizeof(double));
     inst->x = calloc((size_t)m->nx + 1, sizeof(double));
     inst->stage = calloc(5 * (size_t)m->nx + 1, sizeof(double));
+    inst->solver = fcs_solver_new(m);
     inst->lim = calloc(3 * (size_t)m->nlim + 1, sizeof(double));
     inst->limit_active = calloc((size_t)m->nlim + 1, 1);
     inst->arg = calloc((size_t)sz_arg + 1, sizeof(double *));
     inst->res = calloc((size_t)sz_res + 1, sizeof(double *));
     inst->iw = calloc((size_t)sz_iw + 1, sizeof(fcs_int));
     inst->w = calloc((size_t)sz_w + 1, sizeof(double));
-    if (!inst->name || !inst->values || !inst->x || !inst->stage || !inst->lim ||
-        !inst->limit_active || !inst->arg || !inst->res || !inst->iw || !inst->w) {
+    if (!inst->name || !inst->values || !inst->x || !inst->stage || !inst->solver ||
+        !inst->lim || !inst->limit_active || !inst->arg || !inst->res || !inst->iw || !inst->w) {
         fcs_instance_free(inst);
         return NULL;
     }
@@ -73,6 +74,7 @@ void fcs_instance_free(FcsInstance *inst) {
     free(inst->values);
     free(inst->x);
     free(inst->stage);
+    fcs_solver_free(inst->solver);
     free(inst->lim);
     free(inst->limit_active);
     free(inst->arg);
@@ -178,6 +180,11 @@ void fcs_rhs(FcsInstance *inst, const double *x, double *xdot) {
     eval(inst, &m->rhs, x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN, xdot);
 }
 
+void fcs_jac_rhs(FcsInstance *inst, const double *x, double *jac) {
+    const FcsModel *m = inst->model;
+    eval(inst, &m->jac_rhs, x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN, jac);
+}
+
 /* Outputs, then the physical-range checks. */
 static FcsStatus update_outputs(FcsInstance *inst) {
     const FcsModel *m = inst->model;
@@ -221,6 +228,7 @@ FcsStatus fcs_initialize(FcsInstance *inst) {
     int vr;
     for (vr = FCS_P_BEGIN; vr < FCS_OUT_BEGIN(m); vr++)
         if (!check_value(inst, &m->variables[vr], inst->values[vr])) return FCS_ERROR;
+    if (fcs_solver_check(inst) != FCS_OK) return FCS_ERROR;
     eval(inst, &m->x0, inst->values + FCS_P_BEGIN, NULL, NULL, inst->x);
     inst->time = inst->start_time;
     return update_outputs(inst);

@@ -10,6 +10,8 @@
 typedef enum { FCS_OK = 0, FCS_WARNING = 1, FCS_DISCARD = 2, FCS_ERROR = 3, FCS_FATAL = 4 } FcsStatus;
 
 struct FcsInstance;
+/* The embedded solvers' work memory, defined in fcs_solver.c. */
+typedef struct FcsSolverWork FcsSolverWork;
 /* Forwards one formatted message to the importer's logger. */
 typedef void (*FcsLogFn)(struct FcsInstance *inst, FcsStatus status, const char *category,
                          const char *message);
@@ -30,6 +32,7 @@ typedef struct FcsInstance {
     double *values;       /* n_vars, indexed by value reference */
     double *x;            /* nx: the continuous state */
     double *stage;        /* 5*nx: RK4 stages k1..k4 and the trial state */
+    FcsSolverWork *solver;/* implicit solver's work memory (fcs_solver.h) */
     double *lim;          /* 3*nlim: limit rows (value, lo, hi) */
     char *limit_active;   /* nlim: 1 while a warning limit is exceeded */
     const double **arg;

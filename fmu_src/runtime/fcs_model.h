@@ -46,7 +46,7 @@ typedef struct {
 } FcsLimit;
 
 /* Runtime parameters, in this order after the plant parameters. */
-enum { FCS_RUNTIME_SOLVER_STEP = 0, FCS_RUNTIME_COUNT = 1 };
+enum { FCS_RUNTIME_SOLVER_STEP = 0, FCS_RUNTIME_SOLVER_METHOD = 1, FCS_RUNTIME_COUNT = 2 };
 
 typedef struct {
     const char *identifier;

@@ -1,29 +1,205 @@
-/* Classical fourth-order Runge–Kutta with equal sub-steps no longer than solver.step. */
+/* The embedded fixed-step solvers; see fcs_solver.h. */
 #include "fcs_solver.h"
+#include "fcs_linalg.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Newton iteration of the Radau IIA stage equations.  Converged when every increment is at
+ * most NEWTON_TOL times its scale |x_i| + |Z_i| + NEWTON_FLOOR * max_k(|x_k|, |Z_k|) (the floor
+ * keeps components passing through zero from demanding more than round-off allows); diverged
+ * when an increment's scaled norm does not shrink. */
+#define NEWTON_TOL 1e-10
+#define NEWTON_FLOOR 1e-4
+#define NEWTON_MAX_ITER 10
+#define FCS_STR(v) #v
+#define FCS_XSTR(v) FCS_STR(v)
+
+struct FcsSolverWork {
+    double *x_start;  /* nx: the state at the start of the doStep, restored on failure */
+    double *jac;      /* nx*(nx+nu): d rhs / d [x; u] at the start of the sub-step */
+    double *newton;   /* (3nx)^2: I - dt (A (x) J), then its LU factors */
+    int *piv;         /* 3nx: LU row exchanges */
+    double *z;        /* 3nx: stage increments Z_a = X_a - x, a = 0, 1, 2 */
+    double *r;        /* 3nx: residual, then the Newton increment */
+    double *fz;       /* 3nx: rhs at the stages */
+    double *xs;       /* nx: one stage state x + Z_a */
+};
+
+FcsSolverWork *fcs_solver_new(const FcsModel *m) {
+    const size_t nx = (size_t)m->nx, n = 3 * nx;
+    FcsSolverWork *w = calloc(1, sizeof *w);
+    if (!w) return NULL;
+    w->x_start = calloc(nx + 1, sizeof(double));
+    w->jac = calloc(nx * (nx + (size_t)m->nu) + 1, sizeof(double));
+    w->newton = calloc(n * n + 1, sizeof(double));
+    w->piv = calloc(n + 1, sizeof(int));
+    w->z = calloc(n + 1, sizeof(double));
+    w->r = calloc(n + 1, sizeof(double));
+    w->fz = calloc(n + 1, sizeof(double));
+    w->xs = calloc(nx + 1, sizeof(double));
+    if (!w->x_start || !w->jac || !w->newton || !w->piv || !w->z || !w->r || !w->fz || !w->xs) {
+        fcs_solver_free(w);
+        return NULL;
+    }
+    return w;
+}
+
+void fcs_solver_free(FcsSolverWork *w) {
+    if (!w) return;
+    free(w->x_start);
+    free(w->jac);
+    free(w->newton);
+    free(w->piv);
+    free(w->z);
+    free(w->r);
+    free(w->fz);
+    free(w->xs);
+    free(w);
+}
+
+static double method_value(const FcsInstance *inst) {
+    return inst->values[FCS_P_END(inst->model) + FCS_RUNTIME_SOLVER_METHOD];
+}
+
+FcsStatus fcs_solver_check(FcsInstance *inst) {
+    const double method = method_value(inst);
+    if (method == FCS_SOLVER_RK4 || method == FCS_SOLVER_RADAU_IIA) return FCS_OK;
+    fcs_log(inst, FCS_ERROR, "logStatusError",
+            "solver.method = %g is not a solver code: 0 = rk4, 1 = radau_iia", method);
+    return FCS_ERROR;
+}
+
+static void rk4_step(FcsInstance *inst, double dt) {
+    const int nx = inst->model->nx;
+    double *x = inst->x;
+    double *k1 = inst->stage, *k2 = k1 + nx, *k3 = k2 + nx, *k4 = k3 + nx, *xt = k4 + nx;
+    int i;
+    fcs_rhs(inst, x, k1);
+    for (i = 0; i < nx; i++) xt[i] = x[i] + 0.5 * dt * k1[i];
+    fcs_rhs(inst, xt, k2);
+    for (i = 0; i < nx; i++) xt[i] = x[i] + 0.5 * dt * k2[i];
+    fcs_rhs(inst, xt, k3);
+    for (i = 0; i < nx; i++) xt[i] = x[i] + dt * k3[i];
+    fcs_rhs(inst, xt, k4);
+    for (i = 0; i < nx; i++) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+}
+
+/* Radau IIA Butcher matrix A[3 a + b], 3 stages; nodes c = ((4 - sqrt 6)/10, (4 + sqrt 6)/10, 1). */
+static void radau_matrix(double A[9]) {
+    const double s6 = sqrt(6.0);
+    A[0] = (88.0 - 7.0 * s6) / 360.0;
+    A[1] = (296.0 - 169.0 * s6) / 1800.0;
+    A[2] = (-2.0 + 3.0 * s6) / 225.0;
+    A[3] = (296.0 + 169.0 * s6) / 1800.0;
+    A[4] = (88.0 + 7.0 * s6) / 360.0;
+    A[5] = (-2.0 - 3.0 * s6) / 225.0;
+    A[6] = (16.0 - s6) / 36.0;
+    A[7] = (16.0 + s6) / 36.0;
+    A[8] = 1.0 / 9.0;
+}
+
+static FcsStatus newton_failure(FcsInstance *inst, long sub, long n_sub, double dt,
+                                const char *what, double value) {
+    fcs_log(inst, FCS_ERROR, "logStatusError",
+            "solver.method = 1 (radau_iia): Newton iteration failed in sub-step %ld of %ld of "
+            "the doStep from t = %.17g s (sub-step %g s): %s (%g); reduce solver.step",
+            sub + 1, n_sub, inst->time, dt, what, value);
+    return FCS_ERROR;
+}
+
+/* One Radau IIA sub-step of dt: solve Z = dt (A (x) I) F(x + Z) for the stage increments by
+ * simplified Newton, then x <- x + Z_2 (the last stage is the end point). */
+static FcsStatus radau_step(FcsInstance *inst, const double A[9], double dt, long sub,
+                            long n_sub) {
+    const int nx = inst->model->nx, n = 3 * nx;
+    FcsSolverWork *w = inst->solver;
+    double *x = inst->x, previous = HUGE_VAL;
+    int a, b, i, j, it;
+    fcs_jac_rhs(inst, x, w->jac);
+    for (i = 0; i < nx * nx; i++)
+        if (!isfinite(w->jac[i]))
+            return newton_failure(inst, sub, n_sub, dt, "the Jacobian d rhs / d x has a "
+                                  "non-finite entry", w->jac[i]);
+    for (b = 0; b < 3; b++) {
+        for (j = 0; j < nx; j++) {
+            double *col = w->newton + (long)(b * nx + j) * n;
+            const double *jcol = w->jac + (long)j * nx;
+            for (a = 0; a < 3; a++)
+                for (i = 0; i < nx; i++) col[a * nx + i] = -dt * A[3 * a + b] * jcol[i];
+            col[b * nx + j] += 1.0;
+        }
+    }
+    if ((i = fcs_lu_factor(w->newton, n, w->piv)) != 0)
+        return newton_failure(inst, sub, n_sub, dt, "the Newton matrix I - h (A x J) is "
+                              "singular at column", (double)i);
+    memset(w->z, 0, (size_t)n * sizeof(double));
+    for (it = 1; it <= NEWTON_MAX_ITER; it++) {
+        double norm = 0.0, big = 0.0;
+        for (a = 0; a < 3; a++) {
+            for (i = 0; i < nx; i++) w->xs[i] = x[i] + w->z[a * nx + i];
+            fcs_rhs(inst, w->xs, w->fz + a * nx);
+        }
+        for (a = 0; a < 3; a++) {
+            for (i = 0; i < nx; i++) {
+                double *r = w->r + a * nx + i;
+                *r = -w->z[a * nx + i] + dt * (A[3 * a] * w->fz[i] + A[3 * a + 1] * w->fz[nx + i] +
+                                               A[3 * a + 2] * w->fz[2 * nx + i]);
+                if (!isfinite(*r))
+                    return newton_failure(inst, sub, n_sub, dt, "the right-hand side is not "
+                                          "finite at a stage, stage equation residual", *r);
+            }
+        }
+        fcs_lu_solve(w->newton, n, w->piv, w->r);
+        for (i = 0; i < n; i++) {
+            w->z[i] += w->r[i];
+            if (fabs(w->z[i]) > big) big = fabs(w->z[i]);
+        }
+        for (i = 0; i < nx; i++)
+            if (fabs(x[i]) > big) big = fabs(x[i]);
+        for (a = 0; a < 3; a++) {
+            for (i = 0; i < nx; i++) {
+                const double scale = fabs(x[i]) + fabs(w->z[a * nx + i]) + NEWTON_FLOOR * big +
+                                     DBL_MIN;
+                const double e = fabs(w->r[a * nx + i]) / scale;
+                if (!(e <= norm)) norm = e;  /* also propagates NaN */
+            }
+        }
+        if (norm <= NEWTON_TOL) {
+            for (i = 0; i < nx; i++) x[i] += w->z[2 * nx + i];
+            return FCS_OK;
+        }
+        if (!(norm < previous))
+            return newton_failure(inst, sub, n_sub, dt, it == 1 ? "the first increment is "
+                                  "not finite" : "the iteration diverges: scaled increment",
+                                  norm);
+        previous = norm;
+    }
+    return newton_failure(inst, sub, n_sub, dt, "no convergence in " FCS_XSTR(NEWTON_MAX_ITER)
+                          " iterations, last scaled increment", previous);
+}
 
 FcsStatus fcs_integrate(FcsInstance *inst, double h) {
     const FcsModel *m = inst->model;
-    const int nx = m->nx;
     const double max_step = inst->values[FCS_P_END(m) + FCS_RUNTIME_SOLVER_STEP];
-    double *x = inst->x;
-    double *k1 = inst->stage, *k2 = k1 + nx, *k3 = k2 + nx, *k4 = k3 + nx, *xt = k4 + nx;
-    long n = (long)ceil(h / max_step * (1.0 - 1e-12));
-    double dt;
-    long s;
-    int i;
+    const int radau = method_value(inst) == FCS_SOLVER_RADAU_IIA;
+    long n = (long)ceil(h / max_step * (1.0 - 1e-12)), s;
+    double A[9], dt;
     if (n < 1) n = 1;
     dt = h / (double)n;
+    if (!radau) {
+        for (s = 0; s < n; s++) rk4_step(inst, dt);
+        return FCS_OK;
+    }
+    radau_matrix(A);
+    memcpy(inst->solver->x_start, inst->x, (size_t)m->nx * sizeof(double));
     for (s = 0; s < n; s++) {
-        fcs_rhs(inst, x, k1);
-        for (i = 0; i < nx; i++) xt[i] = x[i] + 0.5 * dt * k1[i];
-        fcs_rhs(inst, xt, k2);
-        for (i = 0; i < nx; i++) xt[i] = x[i] + 0.5 * dt * k2[i];
-        fcs_rhs(inst, xt, k3);
-        for (i = 0; i < nx; i++) xt[i] = x[i] + dt * k3[i];
-        fcs_rhs(inst, xt, k4);
-        for (i = 0; i < nx; i++) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if (radau_step(inst, A, dt, s, n) != FCS_OK) {
+            memcpy(inst->x, inst->solver->x_start, (size_t)m->nx * sizeof(double));
+            return FCS_ERROR;
+        }
     }
     return FCS_OK;
 }

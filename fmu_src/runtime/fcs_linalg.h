@@ -1,0 +1,15 @@
+/* Dense linear algebra of the runtime's implicit solver: LU with partial pivoting.
+ * Matrices are column-major, entry (i, j) of an n x n matrix at a[i + j*n].  No allocation:
+ * the caller owns every array. */
+#ifndef FCS_LINALG_H
+#define FCS_LINALG_H
+
+/* Factor a (n x n) in place as P a = L U: on return the strict lower triangle holds L (unit
+ * diagonal implied), the upper triangle U; piv[k] is the row exchanged with row k at step k.
+ * Returns 0, or k + 1 when column k has no nonzero pivot left (a is singular). */
+int fcs_lu_factor(double *a, int n, int *piv);
+
+/* Overwrite b (n) with the solution of a x = b, from the factors of fcs_lu_factor. */
+void fcs_lu_solve(const double *lu, int n, const int *piv, double *b);
+
+#endif
