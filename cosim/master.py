@@ -17,12 +17,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 import signal
+import threading
 import time as _time
 from pathlib import Path
 
 import numpy as np
 
-from cosim.record import ChannelSpec, Recorder, read
+from cosim.channels import channel_specs
+from cosim.record import Recorder, read
 from cosim.system import System
 from cosim.unit import Unit
 
@@ -55,16 +57,6 @@ class RunResult:
         return 1e6 * self.wall_time / max(self.steps, 1)
 
 
-def _channels(system: System) -> list[ChannelSpec]:
-    specs = []
-    for u in system.units:
-        w = system.wiring[u.name]
-        units = tuple(u.output_units) if len(u.output_units) == len(u.outputs) \
-            else ("",) * len(u.outputs)
-        specs.append(ChannelSpec(u.name, tuple(u.outputs), units, w.out_begin, u.period))
-    return specs
-
-
 class _Counter:
     """Stands in for the Recorder when a run records nothing (benchmarks): counts steps."""
 
@@ -78,15 +70,56 @@ class _Counter:
         pass
 
 
+class _Paced:
+    """Wraps the recorder: step k is appended no earlier than k·dt/factor s of wall time after
+    the first (``realtime``), and handed to ``live`` (a cosim.live.LiveServer) too."""
+
+    def __init__(self, recorder, dt: float, factor: float | None, live=None):
+        self.recorder, self.live = recorder, live
+        self.period = dt / factor if factor else 0.0
+        self.k, self.t0 = 0, None
+
+    @property
+    def steps(self) -> int:
+        return self.recorder.steps
+
+    def append(self, bus: np.ndarray) -> None:
+        self.recorder.append(bus)
+        if self.live is not None:
+            self.live.log(self.k, bus)
+        if self.period:
+            now = _time.perf_counter()
+            if self.t0 is None:
+                self.t0 = now
+            ahead = self.t0 + self.k * self.period - now
+            if ahead > 1e-3:
+                _time.sleep(ahead)
+        self.k += 1
+
+    def close(self, status: str, reason: str = "", extra: dict | None = None) -> None:
+        try:
+            self.recorder.close(status, reason, extra)
+        finally:
+            if self.live is not None:
+                self.live.close()
+
+
 def run_system(system: System, stop_time: float, output: str | Path | None,
                step: float = DEFAULT_STEP, metadata: dict[str, dict[str, str]] | None = None,
-               progress: bool = False) -> RunResult:
+               progress: bool = False, record: list[str] | None = None,
+               realtime: float | None = None, live=None) -> RunResult:
     """Run ``system`` from 0 to ``stop_time`` [s] at communication ``step`` [s] into ``output``
-    (an MCAP file; None records nothing, for benchmarks).
+    (an MCAP file; None records nothing, for benchmarks). ``record``: selectors of what to
+    record (cosim.channels; None: everything). ``realtime``: pace the run at ``realtime`` ×
+    wall-clock speed (None: as fast as possible). ``live``: a cosim.live.LiveServer that
+    receives every step too.
 
     Never raises for a failure inside the run: the result's ``status``/``reason``/``error`` say
-    what happened, and the file holds every sample up to it.
+    what happened, and the file holds every sample up to it. SIGINT and SIGTERM end the run
+    (when it runs in the main thread); during the file's finalization they are ignored.
     """
+    if realtime is not None and not (realtime > 0 and math.isfinite(realtime)):
+        raise ValueError(f"realtime factor must be a finite number > 0, got {realtime!r}")
     if not (step > 0 and math.isfinite(step)):
         raise ValueError(f"step must be a finite number > 0 s, got {step!r}")
     if not (stop_time >= 0 and math.isfinite(stop_time)):
@@ -94,17 +127,22 @@ def run_system(system: System, stop_time: float, output: str | Path | None,
     n_steps = int(round(stop_time / step))
     if abs(n_steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
         raise ValueError(f"stop_time {stop_time} s is not a whole number of steps of {step} s")
+    specs = channel_specs(system, record)
     if output is None:
         recorder = _Counter()
     else:
         output = Path(output)
         output.parent.mkdir(parents=True, exist_ok=True)
-        recorder = Recorder(output, step, _channels(system), metadata or {})
+        recorder = Recorder(output, step, specs, metadata or {})
+    if realtime is not None or live is not None:
+        recorder = _Paced(recorder, step, realtime, live)
     status, reason, error, k = "completed", f"reached stop time {stop_time} s", None, 0
-    previous = signal.getsignal(signal.SIGTERM)
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGTERM) if main else None
     started = _time.perf_counter()
     try:
-        signal.signal(signal.SIGTERM, _raise_interrupted)
+        if main:
+            signal.signal(signal.SIGTERM, _raise_interrupted)
         for u in system.units:
             u.reset(0.0, step)
         k = _loop(system, recorder, n_steps, step, progress)
@@ -113,20 +151,48 @@ def run_system(system: System, stop_time: float, output: str | Path | None,
             "SIGTERM" if isinstance(exc, RunInterrupted) else "SIGINT"), exc
         k = recorder.steps
     except Exception as exc:  # an FMU error or a bug in a unit: keep the data, report it
-        status, reason, error = "error", str(exc) or type(exc).__name__, exc
+        status, reason, error = "error", _describe_error(exc, system), exc
         k = recorder.steps
     finally:
-        signal.signal(signal.SIGTERM, previous)
         wall = _time.perf_counter() - started
-        recorder.close(status, reason, {"steps": str(k), "t_end": repr(max(k - 1, 0) * step),
-                                        "wall_time_s": f"{wall:.3f}"})
-        for u in system.units:
-            u.close()
+        held = _hold_signals() if main else None
+        try:
+            recorder.close(status, reason, {"steps": str(k),
+                                            "t_end": repr(max(k - 1, 0) * step),
+                                            "wall_time_s": f"{wall:.3f}"})
+            for u in system.units:
+                u.close()
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, held)
+                signal.signal(signal.SIGTERM, previous)
     return RunResult(output, status, reason, k, stop_time, step, wall, error)
+
+
+def _describe_error(exc: BaseException, system: System) -> str:
+    """"<Type>: <message>", prefixed with the unit whose method raised it where the traceback
+    shows one (its innermost frame with ``self`` one of the system's units)."""
+    units = {id(u): u for u in system.units}
+    where, tb = None, exc.__traceback__
+    while tb is not None:
+        owner = tb.tb_frame.f_locals.get("self")
+        if id(owner) in units:
+            where = units[id(owner)]
+        tb = tb.tb_next
+    text = f"{type(exc).__name__}: {exc}"
+    return f"unit {where.name!r} ({type(where).__name__}): {text}" if where else text
 
 
 def _raise_interrupted(signum, frame):
     raise RunInterrupted()
+
+
+def _hold_signals():
+    """Ignore SIGINT and SIGTERM (while the file is finalized); returns the SIGINT handler."""
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    return previous
 
 
 def _loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float, progress: bool) -> int:

@@ -61,13 +61,21 @@ _ZSTD_LEVEL = -3  # fast: values are mostly incompressible mantissas anyway
 @dataclass(frozen=True)
 class ChannelSpec:
     """One recorded unit: topic ``/<unit>``, ports ``fields`` with physical ``units``, read from
-    bus columns ``offset .. offset + len(fields) - 1`` every ``period`` steps (k % period == 0)."""
+    bus columns ``offset .. offset + len(fields) - 1`` (or ``columns``, one per field, when
+    given) every ``period`` steps (k % period == 0)."""
 
     unit: str
     fields: tuple[str, ...]
     units: tuple[str, ...]
     offset: int
     period: int = 1
+    columns: tuple[int, ...] | None = None
+
+    def bus_columns(self) -> tuple[int, ...]:
+        """The bus column of each field."""
+        if self.columns is not None:
+            return self.columns
+        return tuple(range(self.offset, self.offset + len(self.fields)))
 
 
 # ----------------------------------------------------------------------------------- writer
@@ -85,7 +93,7 @@ class _Plan:
 
 
 def _plan(channel_id: int, spec: ChannelSpec, layout: protobuf_schema.Layout) -> _Plan:
-    column = {port: spec.offset + i for i, port in enumerate(spec.fields)}
+    column = dict(zip(spec.fields, spec.bus_columns()))
     head = struct.pack(
         "<BQHIQQ", Opcode.MESSAGE, _HEAD - 9 + len(layout.template), channel_id, 0, 0, 0
     )
@@ -290,7 +298,7 @@ class Recorder:
     def _allocate(self, width: int) -> None:
         if self._closed:
             raise ValueError("Recorder is closed")
-        need = max(s.offset + len(s.fields) for s in self._specs)
+        need = max(max(s.bus_columns(), default=-1) + 1 for s in self._specs)
         if width < need:
             raise ValueError(f"bus has {width} columns, channels read up to column {need - 1}")
         self._block = _Block(self._plans, self._rows, width, self._step_ns)
@@ -444,6 +452,8 @@ def _check_channels(channels: Sequence[ChannelSpec]) -> None:
     for c in channels:
         if len(c.units) != len(c.fields):
             raise ValueError(f"unit {c.unit!r}: need one physical unit per field")
+        if c.columns is not None and (len(c.columns) != len(c.fields) or min(c.columns) < 0):
+            raise ValueError(f"unit {c.unit!r}: need one bus column >= 0 per field")
         if c.period < 1 or c.offset < 0:
             raise ValueError(f"unit {c.unit!r}: period must be >= 1 and offset >= 0")
 

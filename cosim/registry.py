@@ -7,13 +7,20 @@ import inspect
 
 from controllers.feedback_linearization import FeedbackLinearization
 from controllers.pid import PID
-from cosim.actuators import Saturation
+from cosim.actuators import DeadZone, RateLimit, Saturation
+from cosim.disturbances import OrnsteinUhlenbeck, Pulse, SineDisturbance
+from cosim.randomness import RandomUnit
 from cosim.references import REFERENCES
+from cosim.sensors import Delay, Encoder, GaussianNoise
 from cosim.unit import Unit
 
-UNIT_TYPES: dict[str, type[Unit]] = {**REFERENCES, "pid": PID,
-                                     "feedback_linearization": FeedbackLinearization,
-                                     "saturation": Saturation}
+UNIT_TYPES: dict[str, type[Unit]] = {
+    **REFERENCES,
+    "sine_disturbance": SineDisturbance, "pulse": Pulse, "ornstein_uhlenbeck": OrnsteinUhlenbeck,
+    "gaussian_noise": GaussianNoise, "encoder": Encoder, "delay": Delay,
+    "saturation": Saturation, "rate_limit": RateLimit, "dead_zone": DeadZone,
+    "pid": PID, "feedback_linearization": FeedbackLinearization,
+}
 
 
 def unit_class(type_name: str) -> type[Unit]:
@@ -31,6 +38,11 @@ def unit_class(type_name: str) -> type[Unit]:
         raise LookupError(f"unknown unit type {type_name!r}; expected one of "
                           f"{sorted(UNIT_TYPES)} or 'module:Class'")
     return UNIT_TYPES[type_name]
+
+
+def is_random(cls: type[Unit]) -> bool:
+    """Whether units of ``cls`` draw random numbers (and so take a ``seed``)."""
+    return issubclass(cls, RandomUnit)
 
 
 def parameter_names(cls: type[Unit]) -> list[str]:

@@ -21,7 +21,10 @@ from cosim.unit import Unit
 
 
 class WiringError(ValueError):
-    """A badly formed system: unknown unit or port, double connection, algebraic loop."""
+    """A badly formed system: unknown unit or port, double connection, algebraic loop.
+    ``connection``: the Connection at fault, where there is one."""
+
+    connection: "Connection | None" = None
 
 
 @dataclass(frozen=True)
@@ -120,13 +123,20 @@ class System:
     def _resolve(self, connections: list[Connection]) -> dict[tuple[str, int], tuple]:
         """(target unit, input index) → (source unit, output index, gain, offset)."""
         sources: dict[tuple[str, int], tuple] = {}
-        for c in (e for c in connections for e in self._expand(c)):
-            src_unit, src_i = self._port(c.source, "source")
-            dst_unit, dst_i = self._port(c.target, "target")
-            key = (dst_unit.name, dst_i)
-            if key in sources:
-                raise WiringError(f"input {c.target!r} is connected twice")
-            sources[key] = (src_unit.name, src_i, float(c.gain), float(c.offset))
+        self.expanded: list[Connection] = []  # wildcards expanded, in the given order
+        for given in connections:
+            try:
+                for c in self._expand(given):
+                    self.expanded.append(c)
+                    src_unit, src_i = self._port(c.source, "source")
+                    dst_unit, dst_i = self._port(c.target, "target")
+                    key = (dst_unit.name, dst_i)
+                    if key in sources:
+                        raise WiringError(f"input {c.target!r} is connected twice")
+                    sources[key] = (src_unit.name, src_i, float(c.gain), float(c.offset))
+            except WiringError as exc:
+                exc.connection = given
+                raise
         return sources
 
     def _order(self, sources: dict) -> list[Unit]:

@@ -6,14 +6,17 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial as NpPolynomial
 
-from cosim.references import REFERENCES, Polynomial, Reference, Sine, Step
+from cosim.references import (REFERENCES, CycloidVersineProfile, PiecewiseLinear, Polynomial,
+                              Ramp, Reference, Sine, Step)
 
 NO_INPUT = np.zeros(0)
 TIMES = np.linspace(-1.3, 4.7, 25)
 
 
 def test_ports_and_registry():
-    assert REFERENCES == {"sine": Sine, "step": Step, "polynomial": Polynomial}
+    assert REFERENCES == {"sine": Sine, "step": Step, "ramp": Ramp, "polynomial": Polynomial,
+                          "piecewise_linear": PiecewiseLinear,
+                          "cycloid_versine": CycloidVersineProfile}
     for cls in REFERENCES.values():
         ref = cls("r", unit="rad")
         assert isinstance(ref, Reference)

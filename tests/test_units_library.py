@@ -1,0 +1,210 @@
+"""Unit library: references (ramp, piecewise-linear, seed 002 profile), disturbances, sensors,
+actuators, the seed mechanism and the registry."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from cosim.actuators import DeadZone, RateLimit, Saturation
+from cosim.disturbances import OrnsteinUhlenbeck, Pulse, SineDisturbance
+from cosim.randomness import RandomUnit, derive_seed
+from cosim.references import CycloidVersineProfile, PiecewiseLinear, Ramp
+from cosim.registry import UNIT_TYPES, is_random, make_unit
+from cosim.sensors import Delay, Encoder, GaussianNoise
+
+NO_INPUT = np.zeros(0)
+
+
+def _check_derivatives(ref, times, h=1e-6, rtol=1e-5, atol=1e-6):
+    """Each derivative is the central difference of the one below (away from kinks)."""
+    for t in times:
+        lo, hi, mid = ref.derivatives(t - h), ref.derivatives(t + h), ref.derivatives(t)
+        for k in range(1, 5):
+            assert (hi[k - 1] - lo[k - 1]) / (2 * h) == pytest.approx(mid[k], rel=rtol,
+                                                                       abs=atol), (t, k)
+
+
+def test_ramp_and_piecewise_linear():
+    ramp = Ramp("r", slope=2.0, initial=1.0, time=0.5)
+    assert ramp.derivatives(0.4) == (1.0, 0.0, 0.0, 0.0, 0.0)
+    assert ramp.derivatives(0.5) == (1.0, 2.0, 0.0, 0.0, 0.0)  # right derivative at the corner
+    assert ramp.derivatives(1.5) == (3.0, 2.0, 0.0, 0.0, 0.0)
+    pwl = PiecewiseLinear("p", times=[0.0, 1.0, 3.0], values=[0.0, 2.0, 1.0])
+    assert pwl.derivatives(-1.0) == (0.0, 0.0, 0.0, 0.0, 0.0)
+    assert pwl.derivatives(0.5) == (1.0, 2.0, 0.0, 0.0, 0.0)
+    assert pwl.derivatives(1.0) == (2.0, -0.5, 0.0, 0.0, 0.0)
+    assert pwl.derivatives(2.0) == (1.5, -0.5, 0.0, 0.0, 0.0)
+    assert pwl.derivatives(3.0) == (1.0, 0.0, 0.0, 0.0, 0.0)
+    np.testing.assert_allclose([pwl.derivatives(t)[0] for t in np.linspace(-1, 4, 51)],
+                               np.interp(np.linspace(-1, 4, 51), [0, 1, 3], [0, 2, 1]))
+    for bad in (dict(times=[0, 0], values=[1, 2]), dict(times=[0, 1], values=[1]),
+                dict(times=[], values=[]), dict(times=[0, math.nan], values=[0, 1])):
+        with pytest.raises(ValueError):
+            PiecewiseLinear("p", **bad)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.02])
+def test_cycloid_versine_profile(zeta):
+    d, tr, w, t0, r0 = 0.7, 1.25 * 2 * math.pi / 21.0, 21.0, 0.3, -0.1
+    ref = CycloidVersineProfile("p", distance=d, travel_time=tr, omega=w, zeta=zeta,
+                                start=t0, initial=r0)
+    tau = tr / 4
+    assert ref.A == pytest.approx(8 * d / tr**2)
+    assert ref.A1 + ref.A2 + ref.A3 == pytest.approx(ref.A)
+    inner = t0 + tau * np.array([0.13, 0.5, 0.91, 1.2, 1.77, 2.4, 2.9, 3.3, 3.95])
+    _check_derivatives(ref, inner, atol=1e-5 * ref.A * ref.R**2)
+    # rest before, arrival after, and the velocity peak A·τ at mid-travel
+    assert ref.derivatives(t0 - 1e-9) == (r0, 0.0, 0.0, 0.0, 0.0)
+    assert ref.derivatives(t0 + tr) == (r0 + d, 0.0, 0.0, 0.0, 0.0)
+    end = ref.derivatives(t0 + tr - 1e-9)
+    assert end[0] == pytest.approx(r0 + d, abs=1e-9) and abs(end[1]) < 1e-7
+    assert ref.derivatives(t0 + tr / 2)[1] == pytest.approx(ref.A * tau)
+    # acceleration continuous at the junctions; r is the double integral of the acceleration
+    for j in range(1, 4):
+        a_left = ref.derivatives(t0 + j * tau - 1e-9)[2]
+        a_right = ref.derivatives(t0 + j * tau)[2]
+        assert a_left == pytest.approx(a_right, abs=1e-5 * ref.A)
+    t = t0 + 2.6 * tau
+    v = quad(lambda s: ref.derivatives(s)[2], t0, t, points=[t0 + tau, t0 + 2 * tau])[0]
+    assert v == pytest.approx(ref.derivatives(t)[1], rel=1e-9)
+    # ζ = 0: the thesis' MATLAB code, input = Y1/(2π)(wp t − sin wp t) + Y2 t wp/(2π) in sector 1
+    if zeta == 0.0:
+        wp = 2 * math.pi / tau
+        y1, y2 = ref.A * (1 - (wp / w) ** 2), ref.A * (wp / w) ** 2
+        for s in (0.1 * tau, 0.6 * tau):
+            matlab = y1 / (2 * math.pi) * (wp * s - math.sin(wp * s)) + y2 * s * wp / (2 * math.pi)
+            assert ref.derivatives(t0 + s)[2] == pytest.approx(matlab, rel=1e-12)
+
+
+def test_deterministic_disturbances():
+    sine = SineDisturbance("d", amplitude=0.1, omega=2.0, phase=math.pi / 2)
+    assert sine.output(0.7, None)[0] == pytest.approx(0.1 * math.cos(1.4))
+    assert sine.outputs == ("d",) and not sine.feedthrough
+    once = Pulse("p", amplitude=3.0, start=1.0, width=0.5, base=-1.0)
+    assert [once.output(t, None)[0] for t in (0.9, 1.0, 1.49, 1.5, 9.0)] == [-1, 2, 2, -1, -1]
+    train = Pulse("p", amplitude=1.0, start=0.0, width=0.2, period=1.0)
+    assert [train.output(t, None)[0] for t in (0.1, 0.3, 1.1, 5.19, 5.21)] == [1, 0, 1, 1, 0]
+    with pytest.raises(ValueError):
+        Pulse("p", width=2.0, period=1.0)
+
+
+def _run_unit(unit, inputs, dt=0.002):
+    """Outputs (n, n_out) of ``unit`` stepped through ``inputs`` (n, n_in) as the master does."""
+    unit.reset(0.0, dt)
+    out = []
+    for k, u in enumerate(inputs):
+        out.append(unit.output(k * dt, u).copy())
+        unit.advance(k * dt, dt * unit.period, u)
+    return np.array(out)
+
+
+def test_ornstein_uhlenbeck_is_eq_11_and_reproducible():
+    theta, mean, sigma, x0, dt = 2.0, 0.5, 0.3, -1.0, 0.002
+    ou = OrnsteinUhlenbeck("ou", theta=theta, mean=mean, sigma=sigma, x0=x0, seed=7)
+    d = _run_unit(ou, np.zeros((2000, 0)), dt)[:, 0]
+    n = np.random.default_rng(7).standard_normal(2000)
+    x = [x0]
+    for k in range(1999):
+        x.append(x[-1] + theta * (mean - x[-1]) * dt + sigma * math.sqrt(dt) * n[k])
+    np.testing.assert_allclose(d, x, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(_run_unit(ou, np.zeros((2000, 0)), dt)[:, 0], d)  # reset
+    other = OrnsteinUhlenbeck("ou", theta=theta, mean=mean, sigma=sigma, x0=x0, seed=8)
+    assert not np.allclose(_run_unit(other, np.zeros((2000, 0)), dt)[:, 0], d)
+    # statistics of a long run: stationary mean and variance sigma²/(2 theta)
+    long = _run_unit(OrnsteinUhlenbeck("ou", theta=theta, mean=mean, sigma=sigma, x0=mean,
+                                       seed=1), np.zeros((200_000, 0)), dt)[:, 0]
+    assert long.mean() == pytest.approx(mean, abs=0.03)
+    assert long.var() == pytest.approx(sigma**2 / (2 * theta), rel=0.1)
+    gated = OrnsteinUhlenbeck("g", sigma=1.0, x0=1.0, gate_threshold=0.5, seed=7)
+    assert gated.inputs == ("gate",) and gated.feedthrough
+    y = _run_unit(gated, np.array([[0.0], [0.6], [-0.7], [0.1]]))[:, 0]
+    assert y[0] == 0.0 and y[3] == 0.0 and y[1] != 0.0 and y[2] != 0.0
+
+
+def test_seed_mechanism():
+    assert derive_seed(1, "noise") == derive_seed(1, "noise")
+    assert len({derive_seed(1, "a"), derive_seed(1, "b"), derive_seed(2, "a")}) == 3
+    assert 0 <= derive_seed(2**62, "x") < 2**63
+    unseeded = GaussianNoise("n", ["y"], std=1.0)
+    assert isinstance(unseeded, RandomUnit) and 0 <= unseeded.seed < 2**63
+    assert unseeded.describe()["seed"] == unseeded.seed  # recorded: the run can be repeated
+    first = _run_unit(unseeded, np.zeros((50, 1)))
+    np.testing.assert_array_equal(_run_unit(unseeded, np.zeros((50, 1))), first)
+    with pytest.raises(ValueError, match="seed"):
+        GaussianNoise("n", ["y"], std=1.0, seed=-1)
+    assert is_random(GaussianNoise) and is_random(OrnsteinUhlenbeck) and not is_random(Delay)
+
+
+def test_gaussian_noise():
+    noise = GaussianNoise("n", ["a", "b"], std=[0.1, 2.0], bias=[0.0, 1.0], seed=3)
+    u = np.tile([1.0, -1.0], (20_000, 1))
+    y = _run_unit(noise, u)
+    assert y.mean(axis=0) == pytest.approx([1.0, 0.0], abs=0.05)
+    assert y.std(axis=0) == pytest.approx([0.1, 2.0], rel=0.03)
+    noise.reset(0.0, 0.002)  # output twice at one t: the same sample
+    assert noise.output(0.0, u[0]).tolist() == noise.output(0.0, u[0]).tolist()
+
+
+def test_encoder_quantization():
+    enc = Encoder("e", ["q"], counts=4096)
+    q = 2 * math.pi / 4096
+    angles = np.linspace(-3, 3, 10_001)
+    y = np.array([enc.output(0.0, np.array([a]))[0] for a in angles])
+    err = angles - y
+    assert err.min() >= -1e-12 and err.max() < q
+    np.testing.assert_allclose(y / q, np.round(y / q), atol=1e-9)  # whole counts
+    assert enc.output(0.0, np.array([2.5 * q]))[0] == pytest.approx(2 * q)
+    assert enc.output(0.0, np.array([-0.5 * q]))[0] == pytest.approx(-q)
+    rounding = Encoder("e", ["q"], counts=4096, offset=0.5)
+    assert rounding.output(0.0, np.array([2.6 * q]))[0] == pytest.approx(3 * q)
+    with pytest.raises(ValueError, match="counts"):
+        Encoder("e", ["q"], counts=10.5)
+
+
+def test_delay():
+    u = np.arange(1.0, 11.0)[:, None] * [1.0, -1.0]
+    y = _run_unit(Delay("d", ["a", "b"], steps=3, initial=[7.0, 8.0]), u)
+    np.testing.assert_array_equal(y[:3], [[7.0, 8.0]] * 3)
+    np.testing.assert_array_equal(y[3:], u[:-3])
+    assert not Delay("d", ["a"], steps=1).feedthrough and Delay("d", ["a"], steps=0).feedthrough
+    np.testing.assert_array_equal(_run_unit(Delay("d", ["a"], steps=0), u[:, :1]), u[:, :1])
+
+
+def test_actuators():
+    sat = Saturation("s", ["u"], lower=-1.0, upper=2.0)
+    assert [sat.output(0, np.array([v]))[0] for v in (-5, 0.5, 5)] == [-1.0, 0.5, 2.0]
+    dz = DeadZone("z", ["u", "v"], lower=[-1.0, 0.0], upper=[1.0, 0.0])
+    assert dz.output(0, np.array([0.5, 0.5])).tolist() == [0.0, 0.5]
+    assert dz.output(0, np.array([-3.0, -0.5])).tolist() == [-2.0, -0.5]
+    assert DeadZone("z", ["u"], width=2.0).output(0, np.array([1.5]))[0] == 0.5
+    rl = RateLimit("r", ["u"], rising=10.0, falling=5.0)  # per 2 ms: +0.02, -0.01
+    steps = np.array([[0.0], [1.0], [1.0], [1.0], [-1.0], [-1.0], [0.035]])
+    y = _run_unit(rl, steps)[:, 0]
+    np.testing.assert_allclose(y, [0.0, 0.02, 0.04, 0.06, 0.05, 0.04, 0.035])
+    started = RateLimit("r", ["u"], rising=10.0, initial=1.0)
+    assert _run_unit(started, np.array([[0.0]]))[0, 0] == pytest.approx(0.98)
+    slow = RateLimit("r", ["u"], rising=10.0)
+    slow.period = 5  # samples every 10 ms: +0.1 a sample
+    np.testing.assert_allclose(_run_unit(slow, np.array([[0.0], [1.0]]))[:, 0], [0.0, 0.1])
+    for make in (lambda: Saturation("s", ["u"], 1.0, 1.0), lambda: DeadZone("z", ["u"], 1, -1),
+                 lambda: RateLimit("r", ["u"], rising=0.0), lambda: Saturation("s", [], 0, 1),
+                 lambda: Saturation("s", ["u", "u"], 0, 1),
+                 lambda: Saturation("s", ["u", "v"], [0, 1, 2], 3)):
+        with pytest.raises(ValueError):
+            make()
+
+
+def test_registry_builds_every_type():
+    args = {"ports": ["u"], "lower": -1.0, "upper": 1.0, "rising": 1.0, "std": 0.1,
+            "counts": 1000, "steps": 2, "kp": 1.0, "outputs": ["q"], "relative_degree": [2],
+            "controls": ["u"]}
+    import inspect
+    for name, cls in UNIT_TYPES.items():
+        sig = inspect.signature(cls.__init__).parameters
+        unit = make_unit(name, "x", {k: v for k, v in args.items() if k in sig})
+        assert unit.name == "x" and len(unit.outputs) >= 1, name
+    assert {"step", "ramp", "sine", "polynomial", "piecewise_linear", "cycloid_versine",
+            "sine_disturbance", "pulse", "ornstein_uhlenbeck", "gaussian_noise", "encoder",
+            "delay", "saturation", "rate_limit", "dead_zone"} <= set(UNIT_TYPES)
