@@ -1,9 +1,10 @@
-"""FmuUnit: an FMI 2.0 co-simulation FMU as a Unit, on fmpy's low-level API.
+"""FmuUnit: an FMI 2.0 or FMI 3.0 co-simulation FMU as a Unit, on fmpy's low-level API.
 
 Inputs and outputs go through ctypes arrays allocated once; numpy views over them make the
-per-step work a slice copy, one ``fmi2SetReal``, one ``fmi2DoStep`` and one ``fmi2GetReal``.
-Outputs are read after every step and returned from :meth:`FmuUnit.output` without a call, so an
-output read at t reflects the FMU's state at t.
+per-step work a slice copy, one ``fmi2SetReal``/``fmi3SetFloat64``, one ``fmi2DoStep``/
+``fmi3DoStep`` and one ``fmi2GetReal``/``fmi3GetFloat64``. Outputs are read after every step
+and returned from :meth:`FmuUnit.output` without a call, so an output read at t reflects the
+FMU's state at t.
 """
 
 from __future__ import annotations
@@ -19,12 +20,17 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                        fmi2CallbackAllocateMemoryTYPE, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
 from fmpy.fmi1 import FMICallException
 from fmpy import calloc, free
 
 from cosim.unit import Unit
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+#: Per FMI version: the float type's name in the model description, and the per-step functions.
+_REAL_TYPE = {"2.0": "Real", "3.0": "Float64"}
+_STEP_FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"),
+                   "3.0": ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
 
 
 class FmuError(RuntimeError):
@@ -32,7 +38,7 @@ class FmuError(RuntimeError):
 
 
 class FmuUnit(Unit):
-    """A co-simulation FMU. Ports are the FMU's input and output variables, by name.
+    """A co-simulation FMU, FMI 2.0 or 3.0. Ports are its input and output variables, by name.
 
     ``parameters``: {name: value} set before initialization (start values override).
     ``log`` keeps the last FMU log messages (status, category, text) for error reports.
@@ -44,19 +50,23 @@ class FmuUnit(Unit):
         if not self.path.is_file():
             raise FileNotFoundError(f"unit {name!r}: FMU file {str(self.path)!r} does not exist")
         self.md = read_model_description(str(self.path))
-        if self.md.fmiVersion != "2.0" or self.md.coSimulation is None:
-            raise ValueError(f"unit {name!r}: {self.path} is not an FMI 2.0 co-simulation FMU "
-                             f"(fmiVersion {self.md.fmiVersion})")
+        if self.md.fmiVersion not in _REAL_TYPE or self.md.coSimulation is None:
+            raise ValueError(f"unit {name!r}: {self.path} is not an FMI 2.0 or 3.0 "
+                             f"co-simulation FMU (fmiVersion {self.md.fmiVersion})")
+        self.fmi_version = self.md.fmiVersion
+        real = _REAL_TYPE[self.fmi_version]
         by_name = {v.name: v for v in self.md.modelVariables}
-        self._reals = {v.name: v for v in self.md.modelVariables if v.type == "Real"}
-        ins = [v for v in self.md.modelVariables if v.causality == "input" and v.type == "Real"]
-        outs = [v for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        self._reals = {v.name: v for v in self.md.modelVariables if v.type == real}
+        ins = [v for v in self.md.modelVariables if v.causality == "input" and v.type == real]
+        outs = [v for v in self.md.modelVariables if v.causality == "output" and v.type == real]
         self.inputs = tuple(v.name for v in ins)
         self.outputs = tuple(v.name for v in outs)
         self.output_units = tuple(v.unit or "" for v in outs)
         self.input_defaults = tuple(float(v.start or 0.0) for v in ins)
         self._n_in, self._n_out = len(ins), len(outs)
-        self.feedthrough = any(u.dependencies for u in self.md.outputs)
+        # direct feedthrough: an output that depends on an input (states are knowns too)
+        self.feedthrough = any(d.causality == "input" for u in self.md.outputs
+                               for d in (u.dependencies or ()))
         self.parameters = dict(parameters or {})
         for pname in self.parameters:
             var = by_name.get(pname)
@@ -70,7 +80,7 @@ class FmuUnit(Unit):
         self.bind_outputs(y)
         self.log: deque[tuple[str, str, str]] = deque(maxlen=20)
         self._unzipdir: str | None = None
-        self._fmu: FMU2Slave | None = None
+        self._fmu: FMU2Slave | FMU3Slave | None = None
 
     # --- lifecycle ---------------------------------------------------------------------
     def _callbacks(self) -> fmi2CallbackFunctions:
@@ -90,29 +100,47 @@ class FmuUnit(Unit):
         """(Re)instantiate and initialize the FMU at ``t0`` with the unit's parameters."""
         self.close()
         self._unzipdir = extract(str(self.path))
-        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
-                              modelIdentifier=self.md.coSimulation.modelIdentifier,
-                              instanceName=self.name)
-        self._cb = self._callbacks()
-        self._call("instantiate", lambda: self._fmu.instantiate(callbacks=self._cb))
+        fmi3 = self.fmi_version == "3.0"
+        self._fmu = (FMU3Slave if fmi3 else FMU2Slave)(
+            guid=self.md.guid, unzipDirectory=self._unzipdir,
+            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        if fmi3:
+            self._call("instantiate", lambda: self._fmu.instantiate(logMessage=self._log3))
+        else:
+            self._cb = self._callbacks()
+            self._call("instantiate", lambda: self._fmu.instantiate(callbacks=self._cb))
         self._comp = self._fmu.component
         # Per step, the C functions of the library fmpy loaded are called directly with
         # arguments converted once (fmpy's wrapper and argtypes checks cost ~0.4 us a call);
-        # any status above fmi2Warning raises FmuError.
+        # any status above Warning raises FmuError.
         self._set_real, self._do_step, self._get_real = (
-            _raw_function(self._fmu.dll, name)
-            for name in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
+            _raw_function(self._fmu.dll, name) for name in _STEP_FUNCTIONS[self.fmi_version])
         self._c_comp = ctypes.c_void_p(self._comp)
         self._c_n_in, self._c_n_out = ctypes.c_size_t(self._n_in), ctypes.c_size_t(self._n_out)
+        # argument lists after (instance, vr, n, values): FMI 3 adds nValues; after
+        # (instance, t, h): FMI 2 noSetFMUStatePriorToCurrentPoint, FMI 3 that and four outputs
+        self._set_tail = (self._c_n_in,) if fmi3 else ()
+        self._get_tail = (self._c_n_out,) if fmi3 else ()
+        self._step_flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), c_double())
+        self._step_tail = ((ctypes.c_bool(True), *map(ctypes.byref, self._step_flags)) if fmi3
+                           else (1,))
         self._dt, self._c_dt = dt, c_double(dt)
-        self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=t0))
+        if not fmi3:
+            self._call("fmi2SetupExperiment", lambda: self._fmu.setupExperiment(startTime=t0))
+            self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
+        else:
+            self._call("fmi3EnterInitializationMode",
+                       lambda: self._fmu.enterInitializationMode(startTime=t0))
         for pname, value in self.parameters.items():
             vr = self._reals[pname].valueReference
-            self._call(f"fmi2SetReal({pname}={value})",
-                       lambda: self._fmu.setReal([vr], [float(value)]))
-        self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
-        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+            setter = self._fmu.setFloat64 if fmi3 else self._fmu.setReal
+            self._call(f"set {pname} = {value}", lambda: setter([vr], [float(value)]))
+        self._call("exitInitializationMode", self._fmu.exitInitializationMode)
         self._read_outputs()
+
+    def _log3(self, env, status, category, message):
+        self.log.append((_STATUS.get(status, str(status)), category.decode(errors="replace"),
+                         message.decode(errors="replace")))
 
     def close(self) -> None:
         if self._fmu is not None:
@@ -128,7 +156,7 @@ class FmuUnit(Unit):
 
     # --- stepping ----------------------------------------------------------------------
     def bind_outputs(self, y: np.ndarray) -> None:
-        """fmi2GetReal writes straight into ``y`` (contiguous float64, len(outputs))."""
+        """The get function writes straight into ``y`` (contiguous float64, len(outputs))."""
         if not (y.flags.c_contiguous and y.dtype == np.float64 and y.shape == (self._n_out,)):
             raise ValueError(f"unit {self.name!r}: output view must be contiguous float64 "
                              f"of shape ({self._n_out},)")
@@ -145,18 +173,20 @@ class FmuUnit(Unit):
         if self._n_in:
             if u is not self.input_buffer:
                 self.input_buffer[:] = u
-            if self._set_real(comp, self._in_vr, self._c_n_in, self._in_buf) > 1:
-                raise self._error(f"fmi2SetReal at t = {t:.6g} s")
+            if self._set_real(comp, self._in_vr, self._c_n_in, self._in_buf,
+                              *self._set_tail) > 1:
+                raise self._error(f"setting the inputs at t = {t:.6g} s")
         if dt != self._dt:
             self._dt, self._c_dt = dt, c_double(dt)
-        if self._do_step(comp, c_double(t), self._c_dt, 1) > 1:
-            raise self._error(f"fmi2DoStep at t = {t:.6g} s")
-        if self._get_real(comp, self._out_vr, self._c_n_out, self._out_ptr) > 1:
-            raise self._error(f"fmi2GetReal at t = {t:.6g} s")
+        if self._do_step(comp, c_double(t), self._c_dt, *self._step_tail) > 1:
+            raise self._error(f"doStep at t = {t:.6g} s")
+        if self._get_real(comp, self._out_vr, self._c_n_out, self._out_ptr, *self._get_tail) > 1:
+            raise self._error(f"getting the outputs at t = {t:.6g} s")
 
     def _read_outputs(self) -> None:
-        if self._get_real(self._c_comp, self._out_vr, self._c_n_out, self._out_ptr) > 1:
-            raise self._error("fmi2GetReal after initialization")
+        if self._get_real(self._c_comp, self._out_vr, self._c_n_out, self._out_ptr,
+                          *self._get_tail) > 1:
+            raise self._error("getting the outputs after initialization")
 
     def _call(self, what: str, fn) -> None:
         try:

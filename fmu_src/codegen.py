@@ -6,8 +6,9 @@
                          (signatures in runtime/fcs_model.h);
   ``model.c``            the const ``fcs_model`` table: sizes, one FcsVariable per value reference.
 
-The value-reference layout (time, parameters, runtime parameters, inputs, outputs) is defined
-once here, in :func:`variables`, and mirrored by runtime/fcs_model.h.
+The value-reference layout (time, parameters, runtime parameters, inputs, outputs, states,
+state derivatives) is defined once here, in :func:`variables`, and mirrored by
+runtime/fcs_model.h.
 """
 
 from __future__ import annotations
@@ -96,7 +97,20 @@ def variables(model: PlantModel) -> list[Variable]:
     for o in model.outputs:
         out.append(Variable(o.signal.name, "output", "continuous", 0.0, o.signal.unit,
                             o.signal.description))
+    for name, unit in zip(model.state_names, model.state_units):
+        out.append(Variable(f"state.{name}", "local", "continuous", 0.0, unit,
+                            f"continuous state {name}"))
+    for name, unit in zip(model.state_names, model.state_units):
+        out.append(Variable(f"der(state.{name})", "local", "continuous", 0.0,
+                            _time_derivative_unit(unit), f"time derivative of state.{name}"))
     return out
+
+
+def _time_derivative_unit(unit: str) -> str:
+    """rad -> rad/s, rad/s -> rad/s2 (spelled as in fmu_src.units)."""
+    if not unit:
+        return ""
+    return f"{unit[:-2]}/s2" if unit.endswith("/s") else f"{unit}/s"
 
 
 def casadi_functions(model: PlantModel) -> list[ca.Function]:
@@ -131,7 +145,7 @@ def _c_double(value: float) -> str:
 
 
 _CAUSALITY = {"independent": "FCS_INDEPENDENT", "parameter": "FCS_PARAMETER",
-              "input": "FCS_INPUT", "output": "FCS_OUTPUT"}
+              "input": "FCS_INPUT", "output": "FCS_OUTPUT", "local": "FCS_LOCAL"}
 _VARIABILITY = {"fixed": "FCS_FIXED", "tunable": "FCS_TUNABLE", "continuous": "FCS_CONTINUOUS"}
 
 

@@ -18,6 +18,8 @@ void fcs_log(FcsInstance *inst, FcsStatus status, const char *category, const ch
     inst->log(inst, status, category, message);
 }
 
+static void eval_outputs(FcsInstance *inst);
+
 /* Largest work sizes over all generated functions. */
 static void work_sizes(const FcsModel *m, fcs_int *sz_arg, fcs_int *sz_res, fcs_int *sz_iw,
                        fcs_int *sz_w) {
@@ -50,6 +52,8 @@ FcsInstance *fcs_instance_new(const char *name, FcsLogFn log, void *env, const v
     inst->name = malloc(strlen(name ? name : "") + 1);
     inst->values = calloc((size_t)m->n_vars, sizeof(double));
     inst->x = calloc((size_t)m->nx + 1, sizeof(double));
+    inst->xdot = calloc((size_t)m->nx + 1, sizeof(double));
+    inst->jac = calloc((size_t)(m->nx + m->ny) * (size_t)(m->nx + m->nu) + 1, sizeof(double));
     inst->stage = calloc(5 * (size_t)m->nx + 1, sizeof(double));
     inst->solver = fcs_solver_new(m);
     inst->lim = calloc(3 * (size_t)m->nlim + 1, sizeof(double));
@@ -58,8 +62,9 @@ FcsInstance *fcs_instance_new(const char *name, FcsLogFn log, void *env, const v
     inst->res = calloc((size_t)sz_res + 1, sizeof(double *));
     inst->iw = calloc((size_t)sz_iw + 1, sizeof(fcs_int));
     inst->w = calloc((size_t)sz_w + 1, sizeof(double));
-    if (!inst->name || !inst->values || !inst->x || !inst->stage || !inst->solver ||
-        !inst->lim || !inst->limit_active || !inst->arg || !inst->res || !inst->iw || !inst->w) {
+    if (!inst->name || !inst->values || !inst->x || !inst->xdot || !inst->jac || !inst->stage ||
+        !inst->solver || !inst->lim || !inst->limit_active || !inst->arg || !inst->res ||
+        !inst->iw || !inst->w) {
         fcs_instance_free(inst);
         return NULL;
     }
@@ -73,6 +78,8 @@ void fcs_instance_free(FcsInstance *inst) {
     free(inst->name);
     free(inst->values);
     free(inst->x);
+    free(inst->xdot);
+    free(inst->jac);
     free(inst->stage);
     fcs_solver_free(inst->solver);
     free(inst->lim);
@@ -144,24 +151,36 @@ FcsStatus fcs_set_real(FcsInstance *inst, const unsigned int *vr, size_t n, cons
         }
         if (!check_value(inst, v, value[i])) return FCS_ERROR;
         inst->values[vr[i]] = value[i];
+        inst->outputs_stale = 1;
     }
     return FCS_OK;
 }
 
 FcsStatus fcs_get_real(FcsInstance *inst, const unsigned int *vr, size_t n, double *value) {
     const FcsModel *m = inst->model;
+    int have_xdot = 0;
     size_t i;
     if (n > 0 && (!vr || !value)) {
         fcs_log(inst, FCS_ERROR, "logStatusError", "get: null value-reference or value array");
         return FCS_ERROR;
     }
     for (i = 0; i < n; i++) {
-        if (vr[i] >= (unsigned int)m->n_vars) {
-            fcs_log(inst, FCS_ERROR, "logStatusError", "get: unknown value reference %u",
-                    vr[i]);
+        const unsigned int r = vr[i];
+        if (r >= (unsigned int)m->n_vars) {
+            fcs_log(inst, FCS_ERROR, "logStatusError", "get: unknown value reference %u", r);
             return FCS_ERROR;
         }
-        value[i] = vr[i] == 0 ? inst->time : inst->values[vr[i]];
+        if (r >= (unsigned int)FCS_OUT_BEGIN(m) && r < (unsigned int)FCS_X_BEGIN(m) &&
+            inst->outputs_stale)
+            eval_outputs(inst);
+        if (r >= (unsigned int)FCS_DX_BEGIN(m) && !have_xdot) {
+            if (fcs_derivatives(inst) > FCS_WARNING) return FCS_ERROR;
+            have_xdot = 1;
+        }
+        value[i] = r == 0                               ? inst->time
+                   : r >= (unsigned int)FCS_DX_BEGIN(m) ? inst->xdot[r - FCS_DX_BEGIN(m)]
+                   : r >= (unsigned int)FCS_X_BEGIN(m)  ? inst->x[r - FCS_X_BEGIN(m)]
+                                                        : inst->values[r];
     }
     return FCS_OK;
 }
@@ -175,6 +194,13 @@ static int eval(FcsInstance *inst, const FcsFunction *fn, const double *a0, cons
     return fn->eval(inst->arg, inst->res, inst->iw, inst->w, 0);
 }
 
+static void eval_outputs(FcsInstance *inst) {
+    const FcsModel *m = inst->model;
+    eval(inst, &m->outputs, inst->x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN,
+         inst->values + FCS_OUT_BEGIN(m));
+    inst->outputs_stale = 0;
+}
+
 void fcs_rhs(FcsInstance *inst, const double *x, double *xdot) {
     const FcsModel *m = inst->model;
     eval(inst, &m->rhs, x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN, xdot);
@@ -185,21 +211,34 @@ void fcs_jac_rhs(FcsInstance *inst, const double *x, double *jac) {
     eval(inst, &m->jac_rhs, x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN, jac);
 }
 
-/* Outputs, then the physical-range checks. */
-static FcsStatus update_outputs(FcsInstance *inst) {
+FcsStatus fcs_derivatives(FcsInstance *inst) {
+    const FcsModel *m = inst->model;
+    int i;
+    fcs_rhs(inst, inst->x, inst->xdot);
+    for (i = 0; i < m->nx; i++) {
+        if (!isfinite(inst->xdot[i])) {
+            fcs_log(inst, FCS_ERROR, "logStatusError",
+                    "%s = %g at t = %g s: the right-hand side is not finite at this state",
+                    m->variables[FCS_DX_BEGIN(m) + i].name, inst->xdot[i], inst->time);
+            return FCS_ERROR;
+        }
+    }
+    return FCS_OK;
+}
+
+FcsStatus fcs_update_outputs(FcsInstance *inst) {
     const FcsModel *m = inst->model;
     FcsStatus status = FCS_OK;
     int i;
     for (i = 0; i < m->nx; i++) {
         if (!isfinite(inst->x[i])) {
             fcs_log(inst, FCS_ERROR, "logStatusError",
-                    "state %d became %g at t = %g s: the simulation diverged", i, inst->x[i],
-                    inst->time);
+                    "%s became %g at t = %g s: the simulation diverged",
+                    m->variables[FCS_X_BEGIN(m) + i].name, inst->x[i], inst->time);
             return FCS_ERROR;
         }
     }
-    eval(inst, &m->outputs, inst->x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN,
-         inst->values + FCS_OUT_BEGIN(m));
+    eval_outputs(inst);
     if (m->nlim == 0) return FCS_OK;
     eval(inst, &m->limits, inst->x, inst->values + FCS_P_BEGIN, NULL, inst->lim);
     for (i = 0; i < m->nlim; i++) {
@@ -231,7 +270,7 @@ FcsStatus fcs_initialize(FcsInstance *inst) {
     if (fcs_solver_check(inst) != FCS_OK) return FCS_ERROR;
     eval(inst, &m->x0, inst->values + FCS_P_BEGIN, NULL, NULL, inst->x);
     inst->time = inst->start_time;
-    return update_outputs(inst);
+    return fcs_update_outputs(inst);
 }
 
 FcsStatus fcs_do_step(FcsInstance *inst, double t, double h) {
@@ -260,6 +299,6 @@ FcsStatus fcs_do_step(FcsInstance *inst, double t, double h) {
     status = fcs_integrate(inst, h);
     if (status > FCS_WARNING) return status;
     inst->time = t + h;
-    status = update_outputs(inst);
+    status = fcs_update_outputs(inst);
     return status;
 }

@@ -27,10 +27,14 @@ typedef struct FcsInstance {
     FcsLogFn log;
     int logging_on;
     int fmi_state;        /* owned by the FMI layer */
+    int model_exchange;   /* owned by the FMI layer: 1 for a model-exchange instance */
     double time;
     double start_time;
     double *values;       /* n_vars, indexed by value reference */
     double *x;            /* nx: the continuous state */
+    double *xdot;         /* nx: its derivative, for der(state.*) and model exchange */
+    double *jac;          /* (nx+ny)*(nx+nu): d[xdot; y]/d[x; u] for directional derivatives */
+    int outputs_stale;    /* 1 while x, u or p changed since the outputs were computed */
     double *stage;        /* 5*nx: RK4 stages k1..k4 and the trial state */
     FcsSolverWork *solver;/* implicit solver's work memory (fcs_solver.h) */
     double *lim;          /* 3*nlim: limit rows (value, lo, hi) */
@@ -53,6 +57,10 @@ FcsStatus fcs_get_real(FcsInstance *inst, const unsigned int *vr, size_t n, doub
 FcsStatus fcs_initialize(FcsInstance *inst);
 /* Integrate from `t` to `t + h` with inputs held; recompute outputs; check ranges. */
 FcsStatus fcs_do_step(FcsInstance *inst, double t, double h);
+/* inst->xdot = rhs(x, u, p); an error naming the derivative if it is not finite. */
+FcsStatus fcs_derivatives(FcsInstance *inst);
+/* Outputs from the current x, u, p, then the state and physical-range checks. */
+FcsStatus fcs_update_outputs(FcsInstance *inst);
 
 void fcs_log(FcsInstance *inst, FcsStatus status, const char *category, const char *fmt, ...)
 #if defined(__GNUC__)

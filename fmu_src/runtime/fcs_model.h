@@ -7,6 +7,8 @@
  *   [p_end, p_end+nr)            runtime parameters (solver settings), see FCS_RUNTIME_*
  *   [in_begin, in_begin+nu)      inputs: controls then disturbances (the u argument)
  *   [out_begin, out_begin+ny)    outputs y = h(x, u, p)
+ *   [x_begin, x_begin+nx)        continuous states x (local), named state.<name>
+ *   [dx_begin, dx_begin+nx)      their derivatives xdot = rhs(x, u, p), named der(state.<name>)
  * Nothing in this header or in the generated tables is mutable: all instance data lives in
  * the instance (see fcs_instance.h). */
 #ifndef FCS_MODEL_H
@@ -25,7 +27,7 @@ typedef struct {
     fcs_work_fn work;
 } FcsFunction;
 
-typedef enum { FCS_INDEPENDENT, FCS_PARAMETER, FCS_INPUT, FCS_OUTPUT } FcsCausality;
+typedef enum { FCS_INDEPENDENT, FCS_PARAMETER, FCS_INPUT, FCS_OUTPUT, FCS_LOCAL } FcsCausality;
 typedef enum { FCS_FIXED, FCS_TUNABLE, FCS_CONTINUOUS } FcsVariability;
 
 typedef struct {
@@ -72,5 +74,7 @@ extern const FcsModel fcs_model;
 #define FCS_P_END(m) (1 + (m)->np)
 #define FCS_IN_BEGIN(m) (FCS_P_END(m) + FCS_RUNTIME_COUNT)
 #define FCS_OUT_BEGIN(m) (FCS_IN_BEGIN(m) + (m)->nu)
+#define FCS_X_BEGIN(m) (FCS_OUT_BEGIN(m) + (m)->ny)
+#define FCS_DX_BEGIN(m) (FCS_X_BEGIN(m) + (m)->nx)
 
 #endif
