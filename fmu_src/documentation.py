@@ -45,8 +45,8 @@ def _expression(expr: ca.SX) -> str:
         return "0"
     text = str(expr)
     if len(text) > MAX_EXPRESSION:
-        return (f"({len(text)} characters, {expr.n_nodes()} operations: too long to print; "
-                "evaluate it from the plant's Python model)")
+        return (f"({len(text)} characters: too long to print; evaluate it from the plant's "
+                "Python model)")
     return text
 
 

@@ -15,3 +15,15 @@ def fresh_fmu_cache(tmp_path_factory):
 def flexible_joint_fmu(fresh_fmu_cache):
     from fmu_src.build import plant_fmu
     return plant_fmu("flexible_joint")
+
+
+@pytest.fixture(scope="session")
+def plant_fmus(fresh_fmu_cache):
+    """A function (plant_id, fmi_version) -> FMU path; each FMU is built once per session."""
+    from functools import cache
+    from fmu_src.build import plant_fmu
+
+    @cache
+    def build(plant_id: str, fmi_version: int = 2):
+        return plant_fmu(plant_id, fmi_version=fmi_version)
+    return build
