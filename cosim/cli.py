@@ -6,7 +6,10 @@
   validate FILE.fmu             fmpy.validation.validate_fmu + an instantiate/doStep smoke test
   lie PLANT [--output Y] [--state N=V] [--json]   cosim.cli.lie_report (fmu_src.lie)
   linearize PLANT [--state N=V] [--input N=V] [--json]   cosim.cli.linearization
-  run SCENARIO [-o] [--stop-time] [--step]   cosim.run
+  run SCENARIO [-o] [--stop-time] [--step] [--seed] [--live [--port]] [--realtime [F]]
+                                cosim.run (--live: cosim.live.LiveServer)
+  export RUN.mcap (--csv DIR | --parquet DIR)   cosim.export.export
+  report RUN.mcap [-o DIR]      cosim.report.report
 
 Bad input is one line on stderr and exit code 2; no traceback.
 """
@@ -126,10 +129,39 @@ def cmd_validate(args) -> int:
 
 def cmd_run(args) -> int:
     from cosim.run import run
-    result = run(args.scenario, stop_time=args.stop_time, output=args.output, step=args.step,
-                 progress=not args.quiet and sys.stderr.isatty())
+    from cosim.scenario import load_scenario
+    scenario = load_scenario(args.scenario)  # bad input fails before a server starts
+    live = None
+    if args.live:
+        from cosim.live import LiveServer
+        try:
+            live = LiveServer(port=args.port)
+        except Exception as exc:  # the SDK raises its own error types for a busy port
+            raise CliError(f"--live: cannot serve on 127.0.0.1:{args.port}: {exc}") from None
+        print(f"live: {live.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
+    try:
+        result = run(scenario, stop_time=args.stop_time, output=args.output, step=args.step,
+                     seed=args.seed, realtime=args.realtime, live=live,
+                     progress=not args.quiet and sys.stderr.isatty())
+    finally:
+        if live is not None:
+            live.close()
     _summary(result)
     return 0 if result.status == "completed" else 1
+
+
+def cmd_export(args) -> int:
+    from cosim.export import export
+    fmt, folder = ("csv", args.csv) if args.csv else ("parquet", args.parquet)
+    files = export(args.mcap, folder, fmt)
+    print(f"{len(files)} files in {folder}: " + ", ".join(f.name for f in files))
+    return 0
+
+
+def cmd_report(args) -> int:
+    from cosim.report import report
+    print(report(args.mcap, args.output))
+    return 0
 
 
 def _summary(result) -> None:
@@ -281,22 +313,40 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-time", type=float, help="s")
     p.add_argument("--step", type=float, help="communication step, s")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--seed", type=int, help="run seed (overrides [run] seed)")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run to Foxglove over a websocket on 127.0.0.1")
+    p.add_argument("--port", type=int, default=8765, help="--live port (0: any free port)")
+    p.add_argument("--realtime", type=float, nargs="?", const=1.0, metavar="FACTOR",
+                   help="pace the run at FACTOR x wall-clock speed (default 1)")
     p.set_defaults(fn=cmd_run)
+    p = sub.add_parser("export", help="a recorded run as CSV or Parquet tables, one per unit")
+    p.add_argument("mcap")
+    fmt = p.add_mutually_exclusive_group(required=True)
+    fmt.add_argument("--csv", metavar="DIR")
+    fmt.add_argument("--parquet", metavar="DIR")
+    p.set_defaults(fn=cmd_export)
+    p = sub.add_parser("report", help="PNG plots and a Markdown metrics table of a run")
+    p.add_argument("mcap")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="folder (default: <name>_report next to the file)")
+    p.set_defaults(fn=cmd_report)
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    from cosim.scenario import ScenarioError
-    from fmu_src.lie import RelativeDegreeError
-    from fmu_src.plants import UnknownPlantError
     args = parser().parse_args(argv)
     try:
         return args.fn(args)
-    except (CliError, ScenarioError, UnknownPlantError, RelativeDegreeError, KeyError, ValueError,
-            FileNotFoundError) as exc:
+    # ScenarioError, fmu_src's RelativeDegreeError are ValueErrors, UnknownPlantError a
+    # KeyError: not imported here, so that a command loads only what it needs
+    except (CliError, KeyError, ValueError, FileNotFoundError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         print(f"flexcosim: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # before or after a run (a run itself stops cleanly)
+        print("flexcosim: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -52,32 +52,33 @@ class SineDisturbance(_Signal):
 
 
 class Pulse(_Signal):
-    """d(t) = base + amplitude while start + n·period ≤ t < start + n·period + width for some
-    n = 0, 1, … (n = 0 only when ``period`` is None), else ``base``. Times in s."""
+    """d(t) = base + amplitude while start + n·repeat ≤ t < start + n·repeat + width for some
+    n = 0, 1, … (n = 0 only when ``repeat`` is None: a single pulse), else ``base``. Times in s
+    (``repeat`` is the pulse train's period; the unit's sample ``period`` is another thing)."""
 
     def __init__(self, name: str, amplitude: float = 1.0, start: float = 0.0,
-                 width: float = 1.0, period: float | None = None, base: float = 0.0, *,
+                 width: float = 1.0, repeat: float | None = None, base: float = 0.0, *,
                  unit: str = ""):
         super().__init__(name, unit)
         self.amplitude = finite("amplitude", amplitude)
         self.start = finite("start", start)
         self.width = finite("width", width)
-        self.period = None if period is None else finite("period", period)
+        self.repeat = None if repeat is None else finite("repeat", repeat)
         self.base = finite("base", base)
-        if self.width <= 0.0 or (self.period is not None and self.period < self.width):
-            raise ValueError(f"need width > 0 s and period >= width (or no period), got "
-                             f"width={width!r}, period={period!r}")
+        if self.width <= 0.0 or (self.repeat is not None and self.repeat < self.width):
+            raise ValueError(f"need width > 0 s and repeat >= width (or no repeat), got "
+                             f"width={width!r}, repeat={repeat!r}")
 
     def output(self, t: float, u) -> np.ndarray:
         x = t - self.start
-        if self.period is not None and x >= 0.0:
-            x = math.fmod(x, self.period)
+        if self.repeat is not None and x >= 0.0:
+            x = math.fmod(x, self.repeat)
         self.y[0] = self.base + (self.amplitude if 0.0 <= x < self.width else 0.0)
         return self.y
 
     def describe(self) -> dict:
         return {"type": "Pulse", "amplitude": self.amplitude, "start": self.start,
-                "width": self.width, "period": self.period, "base": self.base,
+                "width": self.width, "repeat": self.repeat, "base": self.base,
                 "unit": self.unit}
 
 

@@ -39,7 +39,7 @@ class RunInterrupted(Exception):
 class RunResult:
     """What a run produced. ``status``: "completed", "error" or "interrupted"."""
 
-    output: Path
+    output: Path | None
     status: str
     reason: str
     steps: int
@@ -51,6 +51,14 @@ class RunResult:
     def read(self):
         """{unit: pandas DataFrame indexed by time [s]} of the recorded file."""
         return read(self.output)
+
+    def metrics(self):
+        """Tracking metrics per tracking pair of the recorded run, a pandas DataFrame
+        (cosim.analysis.run_metrics; formulas in cosim.metrics)."""
+        from cosim.analysis import run_metrics
+        if self.output is None:
+            raise ValueError("this run recorded nothing (record=False)")
+        return run_metrics(self.output)
 
     @property
     def us_per_step(self) -> float:
@@ -135,6 +143,8 @@ def run_system(system: System, stop_time: float, output: str | Path | None,
         output.parent.mkdir(parents=True, exist_ok=True)
         recorder = Recorder(output, step, specs, metadata or {})
     if realtime is not None or live is not None:
+        if live is not None:
+            live.attach(specs, step)
         recorder = _Paced(recorder, step, realtime, live)
     status, reason, error, k = "completed", f"reached stop time {stop_time} s", None, 0
     main = threading.current_thread() is threading.main_thread()

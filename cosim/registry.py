@@ -1,43 +1,72 @@
-"""Python unit types by registered name, and construction of a unit from its parameters."""
+"""Python unit types by registered name, and construction of a unit from its parameters.
+
+Names map to ``"module:Class"`` and are imported on first use, so a run loads only the units
+it needs (the feedback-linearization unit pulls in python-control, ~2 s).
+"""
 
 from __future__ import annotations
 
 import importlib
 import inspect
+from pathlib import Path
 
-from controllers.feedback_linearization import FeedbackLinearization
-from controllers.pid import PID
-from cosim.actuators import DeadZone, RateLimit, Saturation
-from cosim.disturbances import OrnsteinUhlenbeck, Pulse, SineDisturbance
 from cosim.randomness import RandomUnit
 from cosim.references import REFERENCES
-from cosim.sensors import Delay, Encoder, GaussianNoise
 from cosim.unit import Unit
 
-UNIT_TYPES: dict[str, type[Unit]] = {
-    **REFERENCES,
-    "sine_disturbance": SineDisturbance, "pulse": Pulse, "ornstein_uhlenbeck": OrnsteinUhlenbeck,
-    "gaussian_noise": GaussianNoise, "encoder": Encoder, "delay": Delay,
-    "saturation": Saturation, "rate_limit": RateLimit, "dead_zone": DeadZone,
-    "pid": PID, "feedback_linearization": FeedbackLinearization,
+UNIT_TYPES: dict[str, str] = {
+    **{name: f"cosim.references:{cls.__name__}" for name, cls in REFERENCES.items()},
+    "sine_disturbance": "cosim.disturbances:SineDisturbance",
+    "pulse": "cosim.disturbances:Pulse",
+    "ornstein_uhlenbeck": "cosim.disturbances:OrnsteinUhlenbeck",
+    "gaussian_noise": "cosim.sensors:GaussianNoise",
+    "encoder": "cosim.sensors:Encoder",
+    "delay": "cosim.sensors:Delay",
+    "saturation": "cosim.actuators:Saturation",
+    "rate_limit": "cosim.actuators:RateLimit",
+    "dead_zone": "cosim.actuators:DeadZone",
+    "pid": "controllers.pid:PID",
+    "feedback_linearization": "controllers.feedback_linearization:FeedbackLinearization",
 }
+
+
+def _register_seed_trajectories() -> None:
+    """The seeds' trajectory references of cosim/seed_trajectories.py, where it exists: every
+    Reference subclass defined there, by its ``registry_name`` or its class name in snake case."""
+    if not (Path(__file__).parent / "seed_trajectories.py").is_file():
+        return
+    from cosim.references import Reference
+    module = importlib.import_module("cosim.seed_trajectories")
+    for cls in vars(module).values():
+        if (isinstance(cls, type) and issubclass(cls, Reference) and cls is not Reference
+                and cls.__module__ == module.__name__):
+            name = getattr(cls, "registry_name", None) or "".join(
+                f"_{c.lower()}" if c.isupper() else c for c in cls.__name__).lstrip("_")
+            UNIT_TYPES.setdefault(name, f"{module.__name__}:{cls.__name__}")
+
+
+_register_seed_trajectories()
+
+
+def _import(path: str) -> type[Unit]:
+    module_name, _, cls_name = path.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module_name), cls_name)
+    except (ImportError, AttributeError) as exc:
+        raise LookupError(f"cannot import unit class {path!r}: {exc}") from None
+    if not (isinstance(cls, type) and issubclass(cls, Unit)):
+        raise LookupError(f"{path!r} is not a cosim.unit.Unit subclass")
+    return cls
 
 
 def unit_class(type_name: str) -> type[Unit]:
     """The class registered as ``type_name``, or imported from ``"module:Class"``."""
     if ":" in type_name:
-        module_name, _, cls_name = type_name.partition(":")
-        try:
-            cls = getattr(importlib.import_module(module_name), cls_name)
-        except (ImportError, AttributeError) as exc:
-            raise LookupError(f"cannot import unit class {type_name!r}: {exc}") from None
-        if not (isinstance(cls, type) and issubclass(cls, Unit)):
-            raise LookupError(f"{type_name!r} is not a cosim.unit.Unit subclass")
-        return cls
+        return _import(type_name)
     if type_name not in UNIT_TYPES:
         raise LookupError(f"unknown unit type {type_name!r}; expected one of "
                           f"{sorted(UNIT_TYPES)} or 'module:Class'")
-    return UNIT_TYPES[type_name]
+    return _import(UNIT_TYPES[type_name])
 
 
 def is_random(cls: type[Unit]) -> bool:

@@ -74,6 +74,10 @@ class System:
         for n in names:
             if not n or "." in n:
                 raise WiringError(f"unit name {n!r} must be non-empty and contain no '.'")
+        for u in self.units:
+            if isinstance(u.period, bool) or not isinstance(u.period, int) or u.period < 1:
+                raise WiringError(f"unit {u.name!r}: period must be a whole number of steps "
+                                  f">= 1, got {u.period!r}")
         self.by_name = {u.name: u for u in self.units}
         sources = self._resolve(connections)
         self.order = self._order(sources)

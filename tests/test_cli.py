@@ -72,8 +72,13 @@ def test_gen_validate_run_end_to_end(tmp_path):
     (("gen", "flexible_joint", "-o", "x.fmu", "--set", "K"), "expected NAME=VALUE"),
     (("validate", "missing.fmu"), "does not exist"),
     (("run", "missing.toml"), "missing.toml: scenario file does not exist"),
+    (("export", "missing.mcap", "--csv", "out"), "MCAP file 'missing.mcap' does not exist"),
+    (("report", "missing.mcap"), "MCAP file 'missing.mcap' does not exist"),
+    (("run", "bad.toml"), "bad.toml: units.a.parameters.omegax: unknown parameter 'omegax'"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
+    (tmp_path / "bad.toml").write_text("[run]\nstop_time = 1\n[units.a]\ntype='sine'\n"
+                                       "parameters={omegax=1}\n")
     out = flexcosim(*args, cwd=tmp_path)
     assert out.returncode == 2
     assert needle in out.stderr
@@ -95,11 +100,56 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
      "[units.b]\ntype='pid'\nparameters={kp=1}\n",
      "unit 'a' has no output 'nope'; its outputs are ['r', 'r_d1', 'r_d2', 'r_d3', 'r_d4']"),
     ("[run]\nstop_time = 1\n[units.a\n", "not valid TOML"),
+    ("[run]\nstop_time = 1\nseed = -1\n[units.a]\ntype='sine'\n",
+     "run.seed: expected a whole number >= 0, got -1"),
+    ("[run]\nstop_time = 1\nrecord = 'a'\n[units.a]\ntype='sine'\n",
+     "run.record: expected a non-empty list of 'unit', 'unit.port' or 'unit.prefix*', got 'a'"),
+    ("[run]\nstop_time = 1\nrecord = ['a.x']\n[units.a]\ntype='sine'\n",
+     "run.record: selector 'a.x': unit 'a' has no output matching 'x'; its outputs are ['r',"),
+    ("[run]\nstop_time = 1\nbogus = 1\n[units.a]\ntype='sine'\n",
+     "run.bogus: unknown key 'bogus'; expected one of ['output', 'record', 'seed', 'step', "
+     "'stop_time']"),
+    ("[run]\nstop_time = 0.0031\n[units.a]\ntype='sine'\n",
+     "run.stop_time: 0.0031 s is not a whole number of steps of 0.002 s"),
+    ("[run]\nstop_time = 1\n[units.a]\ntype='sine'\nperiod = 0\n",
+     "units.a.period: expected a whole number of steps >= 1, got 0"),
+    ("[run]\nstop_time = 1\n[units.a]\ntype='sine'\nplant='x'\n",
+     "units.a: expected exactly one of 'plant' (a plant id), 'fmu' (an FMU file) or 'type' "
+     "(a Python unit), got ['plant', 'type']"),
+    ("[run]\nstop_time = 1\n[units.a]\ntype='sine'\nfmi_version='3.0'\n",
+     "units.a.fmi_version: applies to 'plant' units only"),
+    ("[run]\nstop_time = 1\n[units.p]\nplant='flexible_joint'\nfmi_version=3\n",
+     "units.p.fmi_version: expected one of ['2.0', '3.0'], got 3"),
+    ("[run]\nstop_time = 1\n[units.p]\nplant='flexible_joint'\nparameters={K='x'}\n",
+     "units.p.parameters.K: expected a finite number, got 'x'"),
+    ("[run]\nstop_time = 1\n[units.p]\nplant='flexible_joint'\nparameters={Kx=1.0}\n",
+     "units.p.parameters.Kx: FMU flexible_joint.fmu has no parameter 'Kx'; expected one of ["),
+    ("[run]\nstop_time = 1\n[units.n]\ntype='gaussian_noise'\n"
+     "parameters={ports=['y'], std=-1.0}\n", "units.n.parameters: std must be >= 0, got -1.0"),
+    ("[run]\nstop_time = 1\n[units.n]\ntype='delay'\nparameters={ports=['y'], steps=1.5}\n",
+     "units.n.parameters: steps must be a whole number >= 0, got 1.5"),
+    ("connections=['a.r b.u']\n[run]\nstop_time = 1\n[units.a]\ntype='sine'\n",
+     "connections[0]: expected 'unit.port -> unit.port', got 'a.r b.u'"),
+    ("connections=['a.r -> s.u', {from='s.u', to='t.u'}, 't.u -> s.u']\n[run]\nstop_time = 1\n"
+     "[units.a]\ntype='sine'\n[units.s]\ntype='saturation'\n"
+     "parameters={ports=['u'], lower=-1, upper=1}\n[units.t]\ntype='saturation'\n"
+     "parameters={ports=['u'], lower=-1, upper=1}\n",
+     "connections[2]: input 's.u' is connected twice"),
+    ("connections=[{from='s.u', to='t.u'}, 't.u -> s.u']\n[run]\nstop_time = 1\n"
+     "[units.s]\ntype='saturation'\nparameters={ports=['u'], lower=-1, upper=1}\n"
+     "[units.t]\ntype='saturation'\nparameters={ports=['u'], lower=-1, upper=1}\n",
+     "connections: algebraic loop through feedthrough units: s -> t -> s"),
+    ("[run]\nstop_time = 1\n[units.a]\ntype='cosim.unit:Nope'\n",
+     "units.a.type: cannot import unit class 'cosim.unit:Nope'"),
 ])
-def test_malformed_scenarios_name_file_and_key(tmp_path, text, needle):
+def test_malformed_scenarios_name_file_and_key(tmp_path, capsys, monkeypatch, text, needle):
+    """In-process (cosim.cli.main, as the console script calls it) to keep the suite fast;
+    test_bad_input_is_one_line_and_exit_2 checks the same path in a real process."""
+    from cosim.cli import main
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    out = flexcosim("run", path, cwd=tmp_path)
-    assert out.returncode == 2, out.stdout + out.stderr
-    assert str(path) in out.stderr and needle in out.stderr, out.stderr
-    assert "Traceback" not in out.stderr
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and needle in err, err
+    assert len(err.strip().splitlines()) == 1

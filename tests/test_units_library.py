@@ -11,7 +11,7 @@ from cosim.actuators import DeadZone, RateLimit, Saturation
 from cosim.disturbances import OrnsteinUhlenbeck, Pulse, SineDisturbance
 from cosim.randomness import RandomUnit, derive_seed
 from cosim.references import CycloidVersineProfile, PiecewiseLinear, Ramp
-from cosim.registry import UNIT_TYPES, is_random, make_unit
+from cosim.registry import UNIT_TYPES, is_random, make_unit, unit_class
 from cosim.sensors import Delay, Encoder, GaussianNoise
 
 NO_INPUT = np.zeros(0)
@@ -84,10 +84,10 @@ def test_deterministic_disturbances():
     assert sine.outputs == ("d",) and not sine.feedthrough
     once = Pulse("p", amplitude=3.0, start=1.0, width=0.5, base=-1.0)
     assert [once.output(t, None)[0] for t in (0.9, 1.0, 1.49, 1.5, 9.0)] == [-1, 2, 2, -1, -1]
-    train = Pulse("p", amplitude=1.0, start=0.0, width=0.2, period=1.0)
+    train = Pulse("p", amplitude=1.0, start=0.0, width=0.2, repeat=1.0)
     assert [train.output(t, None)[0] for t in (0.1, 0.3, 1.1, 5.19, 5.21)] == [1, 0, 1, 1, 0]
     with pytest.raises(ValueError):
-        Pulse("p", width=2.0, period=1.0)
+        Pulse("p", width=2.0, repeat=1.0)
 
 
 def _run_unit(unit, inputs, dt=0.002):
@@ -201,7 +201,8 @@ def test_registry_builds_every_type():
             "counts": 1000, "steps": 2, "kp": 1.0, "outputs": ["q"], "relative_degree": [2],
             "controls": ["u"]}
     import inspect
-    for name, cls in UNIT_TYPES.items():
+    for name in UNIT_TYPES:
+        cls = unit_class(name)
         sig = inspect.signature(cls.__init__).parameters
         unit = make_unit(name, "x", {k: v for k, v in args.items() if k in sig})
         assert unit.name == "x" and len(unit.outputs) >= 1, name

@@ -1,0 +1,128 @@
+"""flexcosim run --live: a Foxglove websocket server on 127.0.0.1 streams the run while it
+records; --realtime paces it. A minimal websocket client (RFC 6455 framing over a socket, no
+extra dependency) subscribes to a topic and receives its messages. Bounded: every wait has a
+deadline and the run lasts ~2 s."""
+
+import base64
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cosim.record import read_arrays, read_metadata
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = """
+[run]
+stop_time = 2.0
+[units.reference]
+type = "sine"
+parameters = { amplitude = 2.0, omega = 3.0 }
+[units.pulse]
+type = "pulse"
+period = 5
+"""
+
+
+def _recv_exact(sock, n):
+    data = b""
+    while len(data) < n:
+        chunk = sock.recv(n - len(data))
+        if not chunk:
+            raise ConnectionError("closed")
+        data += chunk
+    return data
+
+
+def _recv_frame(sock):
+    """(opcode, payload) of the next server frame (servers do not mask)."""
+    b0, b1 = _recv_exact(sock, 2)
+    n = b1 & 0x7F
+    if n == 126:
+        n = struct.unpack(">H", _recv_exact(sock, 2))[0]
+    elif n == 127:
+        n = struct.unpack(">Q", _recv_exact(sock, 8))[0]
+    return b0 & 0x0F, _recv_exact(sock, n)
+
+
+def _send_text(sock, text):
+    payload, mask = text.encode(), os.urandom(4)
+    head = bytes([0x81, 0x80 | 126]) + struct.pack(">H", len(payload)) if len(payload) > 125 \
+        else bytes([0x81, 0x80 | len(payload)])
+    sock.sendall(head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+
+
+def _connect(port):
+    sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                  f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                  "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n"
+                  ).encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += _recv_exact(sock, 1)
+    assert head.startswith(b"HTTP/1.1 101"), head
+    return sock
+
+
+def test_live_run_serves_foxglove_websocket(tmp_path):
+    scenario = tmp_path / "live.toml"
+    scenario.write_text(SCENARIO)
+    out = tmp_path / "live.mcap"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cosim.cli", "run", str(scenario), "-o", str(out), "-q",
+         "--live", "--port", "0", "--realtime", "1"],
+        cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    watchdog = threading.Timer(60, proc.kill)
+    watchdog.start()
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("live: ws://127.0.0.1:"), line + proc.stderr.read()
+        port = int(line.split()[1].rsplit(":", 1)[1])
+        sock = _connect(port)
+        channels, info = {}, None
+        while not {"/reference", "/pulse"} <= channels.keys():
+            opcode, payload = _recv_frame(sock)
+            if opcode == 1:
+                msg = json.loads(payload)
+                if msg["op"] == "serverInfo":
+                    info = msg
+                elif msg["op"] == "advertise":
+                    channels.update({c["topic"]: c for c in msg["channels"]})
+        assert info["name"] == "flexcosim"
+        ref = channels["/reference"]
+        assert ref["encoding"] == "protobuf" and ref["schemaName"] == "flexcosim.reference"
+        assert "/pulse" in channels
+        _send_text(sock, json.dumps({"op": "subscribe",
+                                     "subscriptions": [{"id": 7, "channelId": ref["id"]}]}))
+        stamps = []
+        while len(stamps) < 5:
+            opcode, payload = _recv_frame(sock)
+            if opcode == 2 and payload[0] == 1:  # messageData
+                sub, log_time = struct.unpack_from("<IQ", payload, 1)
+                assert sub == 7
+                stamps.append(log_time)
+        sock.close()
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        watchdog.cancel()
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stdout + stderr
+    assert all(s % 2_000_000 == 0 for s in stamps) and stamps == sorted(stamps)
+    # the run recorded everything, paced: 2 s of simulated time took at least ~2 s
+    data = read_arrays(out)
+    np.testing.assert_array_equal(data["reference"]["k"], np.arange(1001))
+    np.testing.assert_array_equal(data["pulse"]["k"], np.arange(0, 1001, 5))
+    meta = read_metadata(out)
+    assert float(meta["stop"]["wall_time_s"]) >= 1.9
+    assert json.loads(meta["run"]["realtime"]) == 1.0
