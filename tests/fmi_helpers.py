@@ -39,26 +39,31 @@ class Description:
 class Instance:
     """An instantiated FMU. ``log`` holds (status, message) of every logger call."""
 
-    def __init__(self, path, interface: str = "CS", name: str = "instance"):
+    def __init__(self, path, interface: str = "CS", name: str = "instance",
+                 token: str | None = None):
         self.d = Description(path)
         self.version, self.interface = self.d.version, interface
         self._dir = extract(str(path))
         md = self.d.md
         identifier = (md.coSimulation if interface == "CS" else md.modelExchange).modelIdentifier
         self.fmu = _CLASSES[self.version, interface](
-            guid=md.guid, unzipDirectory=self._dir, modelIdentifier=identifier,
+            guid=token or md.guid, unzipDirectory=self._dir, modelIdentifier=identifier,
             instanceName=name)
         self.log: list[tuple[int, str]] = []
-        if self.version == 2:
-            self._cb = fmi2CallbackFunctions()
-            self._cb.logger = fmi2CallbackLoggerTYPE(self._log)
-            self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            addLoggerProxy(ctypes.byref(self._cb))
-            self.fmu.instantiate(callbacks=self._cb)
-        else:
-            self.fmu.instantiate(logMessage=lambda env, status, cat, msg: self.log.append(
-                (status, msg.decode())))
+        try:
+            if self.version == 2:
+                self._cb = fmi2CallbackFunctions()
+                self._cb.logger = fmi2CallbackLoggerTYPE(self._log)
+                self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                addLoggerProxy(ctypes.byref(self._cb))
+                self.fmu.instantiate(callbacks=self._cb)
+            else:
+                self.fmu.instantiate(logMessage=lambda env, status, cat, msg: self.log.append(
+                    (status, msg.decode())))
+        except Exception:
+            shutil.rmtree(self._dir, ignore_errors=True)
+            raise RuntimeError(f"instantiation failed: {self.messages()}") from None
         self.nx = len(self.d.states)
 
     def _log(self, env, instance, status, category, message):

@@ -18,7 +18,7 @@ void fcs_log(FcsInstance *inst, FcsStatus status, const char *category, const ch
     inst->log(inst, status, category, message);
 }
 
-static void eval_outputs(FcsInstance *inst);
+static FcsStatus eval_outputs(FcsInstance *inst);
 
 /* Largest work sizes over all generated functions. */
 static void work_sizes(const FcsModel *m, fcs_int *sz_arg, fcs_int *sz_res, fcs_int *sz_iw,
@@ -53,6 +53,7 @@ FcsInstance *fcs_instance_new(const char *name, FcsLogFn log, void *env, const v
     inst->values = calloc((size_t)m->n_vars, sizeof(double));
     inst->x = calloc((size_t)m->nx + 1, sizeof(double));
     inst->xdot = calloc((size_t)m->nx + 1, sizeof(double));
+    inst->y = calloc((size_t)m->ny + 1, sizeof(double));
     inst->jac = calloc((size_t)(m->nx + m->ny) * (size_t)(m->nx + m->nu) + 1, sizeof(double));
     inst->stage = calloc(5 * (size_t)m->nx + 1, sizeof(double));
     inst->solver = fcs_solver_new(m);
@@ -62,9 +63,9 @@ FcsInstance *fcs_instance_new(const char *name, FcsLogFn log, void *env, const v
     inst->res = calloc((size_t)sz_res + 1, sizeof(double *));
     inst->iw = calloc((size_t)sz_iw + 1, sizeof(fcs_int));
     inst->w = calloc((size_t)sz_w + 1, sizeof(double));
-    if (!inst->name || !inst->values || !inst->x || !inst->xdot || !inst->jac || !inst->stage ||
-        !inst->solver || !inst->lim || !inst->limit_active || !inst->arg || !inst->res ||
-        !inst->iw || !inst->w) {
+    if (!inst->name || !inst->values || !inst->x || !inst->xdot || !inst->y || !inst->jac ||
+        !inst->stage || !inst->solver || !inst->lim || !inst->limit_active || !inst->arg ||
+        !inst->res || !inst->iw || !inst->w) {
         fcs_instance_free(inst);
         return NULL;
     }
@@ -79,6 +80,7 @@ void fcs_instance_free(FcsInstance *inst) {
     free(inst->values);
     free(inst->x);
     free(inst->xdot);
+    free(inst->y);
     free(inst->jac);
     free(inst->stage);
     fcs_solver_free(inst->solver);
@@ -171,8 +173,8 @@ FcsStatus fcs_get_real(FcsInstance *inst, const unsigned int *vr, size_t n, doub
             return FCS_ERROR;
         }
         if (r >= (unsigned int)FCS_OUT_BEGIN(m) && r < (unsigned int)FCS_X_BEGIN(m) &&
-            inst->outputs_stale)
-            eval_outputs(inst);
+            inst->outputs_stale && eval_outputs(inst) > FCS_WARNING)
+            return FCS_ERROR;
         if (r >= (unsigned int)FCS_DX_BEGIN(m) && !have_xdot) {
             if (fcs_derivatives(inst) > FCS_WARNING) return FCS_ERROR;
             have_xdot = 1;
@@ -194,11 +196,25 @@ static int eval(FcsInstance *inst, const FcsFunction *fn, const double *a0, cons
     return fn->eval(inst->arg, inst->res, inst->iw, inst->w, 0);
 }
 
-static void eval_outputs(FcsInstance *inst) {
+/* The outputs at the current x, u, p into the value array; an error naming the first one
+ * that is not finite, the outputs then keeping their previous values. */
+static FcsStatus eval_outputs(FcsInstance *inst) {
     const FcsModel *m = inst->model;
+    int i;
     eval(inst, &m->outputs, inst->x, inst->values + FCS_IN_BEGIN(m), inst->values + FCS_P_BEGIN,
-         inst->values + FCS_OUT_BEGIN(m));
+         inst->y);
+    for (i = 0; i < m->ny; i++) {
+        if (!isfinite(inst->y[i])) {
+            fcs_log(inst, FCS_ERROR, "logStatusError",
+                    "output %s = %g at t = %g s: the state or the parameters are outside the "
+                    "model's domain", m->variables[FCS_OUT_BEGIN(m) + i].name, inst->y[i],
+                    inst->time);
+            return FCS_ERROR;
+        }
+    }
+    memcpy(inst->values + FCS_OUT_BEGIN(m), inst->y, (size_t)m->ny * sizeof(double));
     inst->outputs_stale = 0;
+    return FCS_OK;
 }
 
 void fcs_rhs(FcsInstance *inst, const double *x, double *xdot) {
@@ -238,7 +254,7 @@ FcsStatus fcs_update_outputs(FcsInstance *inst) {
             return FCS_ERROR;
         }
     }
-    eval_outputs(inst);
+    if (eval_outputs(inst) > FCS_WARNING) return FCS_ERROR;
     if (m->nlim == 0) return FCS_OK;
     eval(inst, &m->limits, inst->x, inst->values + FCS_P_BEGIN, NULL, inst->lim);
     for (i = 0; i < m->nlim; i++) {

@@ -33,6 +33,7 @@ typedef struct FcsInstance {
     double *values;       /* n_vars, indexed by value reference */
     double *x;            /* nx: the continuous state */
     double *xdot;         /* nx: its derivative, for der(state.*) and model exchange */
+    double *y;            /* ny: outputs being evaluated, copied to values when all finite */
     double *jac;          /* (nx+ny)*(nx+nu): d[xdot; y]/d[x; u] for directional derivatives */
     int outputs_stale;    /* 1 while x, u or p changed since the outputs were computed */
     double *stage;        /* 5*nx: RK4 stages k1..k4 and the trial state */
