@@ -216,8 +216,9 @@ def _loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float
         return _multirate_loop(system, recorder, n_steps, dt, progress)
     bus, gather = system.bus, system.gather
     wirings = [system.wiring[u.name] for u in system.order]
-    # (output function, wiring or None when nothing needs gathering, bus slice, bus view)
-    direct = [(w.unit.output, w if w.copies else None, w.out_begin, w.out_end,
+    # (output function, wiring or None when nothing needs gathering, the inputs then (their
+    # defaults, set once), bus slice, bus view)
+    direct = [(w.unit.output, w if w.copies else None, w.u, w.out_begin, w.out_end,
                bus[w.out_begin:w.out_end]) for w in wirings if w.unit.feedthrough]
     free = [(w.unit.output, w.out_begin, w.out_end, bus[w.out_begin:w.out_end])
             for w in wirings if not w.unit.feedthrough]
@@ -232,8 +233,8 @@ def _loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float
             y = output(t, None)
             if y is not view:
                 bus[a:b] = y
-        for output, w, a, b, view in direct:
-            y = output(t, gather(w) if w is not None else None)
+        for output, w, u, a, b, view in direct:
+            y = output(t, gather(w) if w is not None else u)
             if y is not view:
                 bus[a:b] = y
         append(bus)
@@ -243,7 +244,7 @@ def _loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float
             gather(w)
         for advance, u in stateful:
             advance(t, dt, u)
-        if bar is not None and k % 500 == 0:
+        if bar is not None and k % 500 == 499:
             bar.update(500)
     if bar is not None:
         bar.close()
@@ -253,16 +254,26 @@ def _loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float
 def _multirate_loop(system: System, recorder: Recorder | _Counter, n_steps: int, dt: float,
                     progress: bool) -> int:
     """As :func:`_loop`, for systems with units of period p > 1: such a unit outputs and
-    advances (by p·dt) only at k % p == 0 and holds its outputs in between."""
+    advances (by p·dt) only at k % p == 0 and holds its outputs in between.
+
+    A unit of period p > 1 is bound to a private output buffer for the run, copied into the
+    bus at its samples: a unit that writes its next outputs while it advances (an FMU) would
+    otherwise show other units, between its samples, its state p steps ahead.
+    """
     bus, gather = system.bus, system.gather
-    plan = [(w.unit, w, w.unit.period) for w in (system.wiring[u.name] for u in system.order)]
+    plan = []
+    for w in (system.wiring[u.name] for u in system.order):
+        unit, p = w.unit, w.unit.period
+        if p > 1:
+            unit.bind_outputs(np.array(bus[w.out_begin:w.out_end]))
+        plan.append((unit, w, p))
     bar = _progress(n_steps) if progress else None
     for k in range(n_steps + 1):
         t = k * dt
         for unit, w, p in plan:
             if k % p == 0:
                 y = unit.output(t, gather(w) if unit.feedthrough else None)
-                if y is not unit.y:
+                if p > 1 or y is not unit.y:
                     bus[w.out_begin:w.out_end] = y
         recorder.append(bus)
         if k == n_steps:
@@ -273,7 +284,7 @@ def _multirate_loop(system: System, recorder: Recorder | _Counter, n_steps: int,
         for unit, w, p in plan:
             if k % p == 0:
                 unit.advance(t, p * dt, w.u)
-        if bar is not None and k % 500 == 0:
+        if bar is not None and k % 500 == 499:
             bar.update(500)
     if bar is not None:
         bar.close()

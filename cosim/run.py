@@ -52,7 +52,8 @@ def plant_parameters(unit) -> dict[str, float] | None:
     if md is None:
         return None
     values = {v.name: float(v.start) for v in md.modelVariables
-              if v.causality == "parameter" and v.type == "Real" and v.start is not None}
+              if v.causality == "parameter" and v.type in ("Real", "Float64", "Float32")
+              and v.start is not None}
     values.update({k: float(v) for k, v in getattr(unit, "parameters", {}).items()})
     return values
 

@@ -111,11 +111,16 @@ def test_fmi_version_key(tmp_path):
         load_scenario(bad)
     three = _write(tmp_path, CLOSED.format(run="", plant='fmi_version = "3.0"'), "three.toml")
     try:
-        system = load_scenario(three).build_system()
-    except ScenarioError as exc:  # FMI 3 export not (yet) available: a clear error
+        result = cosim.run(three, stop_time=0.2, output=tmp_path / "three.mcap")
+    except ScenarioError as exc:  # FMI 3 export not available: a clear error
         assert "units.plant.fmi_version" in str(exc) and "3.0" in str(exc)
-    else:
-        assert system.by_name["plant"].md.fmiVersion.startswith("3")
+        return
+    two = cosim.run(ok, stop_time=0.2, output=tmp_path / "two.mcap")
+    assert result.status == two.status == "completed"
+    params = json.loads(read_metadata(result.output)["parameters"]["plant"])
+    assert params["K"] == 35.0 and params["MgL"] == 5.0
+    np.testing.assert_allclose(read(result.output)["plant"]["q"], read(two.output)["plant"]["q"],
+                               rtol=1e-12, atol=1e-14)
 
 
 def test_metadata_layout_and_metrics(tmp_path):

@@ -123,3 +123,26 @@ def test_exception_in_unit_is_reported_with_its_name(tmp_path):
     assert "unit 'bad' (Failing): ZeroDivisionError" in result.reason
     data = read_arrays(tmp_path / "f.mcap")
     np.testing.assert_array_equal(data["clk"]["k"], np.arange(5))  # t = 0 … 8 ms
+
+
+def test_multirate_fmu_holds_its_sampled_output(tmp_path, flexible_joint_fmu):
+    """An FMU of period p writes its next outputs while it advances; units reading it between
+    its samples must see the held sample, not the state p steps ahead."""
+    from cosim.fmu import FmuUnit
+    plant = FmuUnit("plant", flexible_joint_fmu)
+    plant.period = 5
+    probe = Gain("probe")
+    run_system(System([plant, probe], _c(("plant.q", "probe.u"))), 0.1, tmp_path / "p.mcap", DT)
+    data = read_arrays(tmp_path / "p.mcap")
+    np.testing.assert_array_equal(data["plant"]["k"], np.arange(0, 51, 5))
+    held = np.repeat(data["plant"]["q"], 5)[:51]
+    np.testing.assert_array_equal(data["probe"]["y"], held)
+    assert len(set(held)) > 5  # the plant moves (gravity): the test can tell the two apart
+
+
+def test_unconnected_inputs_hold_their_defaults(tmp_path):
+    gain = Gain("g", 2.0)
+    run_system(System([gain, Clock("clk")], [], defaults={"g.u": 3.0}), 0.01,
+               tmp_path / "u.mcap", DT)
+    np.testing.assert_array_equal(read_arrays(tmp_path / "u.mcap")["g"]["y"], [6.0] * 6)
+    assert gain.seen == [(k * DT, 3.0) for k in range(6)]
