@@ -6,7 +6,7 @@ import importlib
 
 from fmu_src.lagrange import PlantModel
 
-PLANT_IDS = ("flexible_joint",)
+PLANT_IDS = ("flexible_joint", "variable_stiffness_joint")
 
 
 class UnknownPlantError(KeyError):
