@@ -6,9 +6,11 @@ Parametrized over fmu_src.plants.PLANT_IDS: plants added later are covered autom
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -83,8 +85,10 @@ def test_binary_exports_exactly_the_fmi_api(plant_fmus, plant, version, tmp_path
 @plants
 @versions
 def test_fmu_rebuilt_from_its_own_sources_gives_the_same_results(plant_fmus, plant, version,
-                                                                  tmp_path):
+                                                                  tmp_path, monkeypatch):
     from fmpy.build import build_platform_binary
+    # fmpy's CMake build runs `cmake`: the one fmpy depends on lives next to this Python
+    monkeypatch.setenv("PATH", f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
     original = plant_fmus(plant, version)
     root = tmp_path / "fmu"
     with zipfile.ZipFile(original) as zf:
