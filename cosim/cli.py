@@ -2,7 +2,8 @@
 
   plants                        fmu_src.plants.PLANT_IDS
   info PLANT [--json]           fmu_src.plants.load_plant → states, inputs, outputs, parameters
-  gen PLANT -o FILE [--set N=V] fmu_src.build.plant_fmu
+  gen PLANT -o FILE [--set N=V] [--fmi-version 2|3]   fmu_src.build.plant_fmu
+  gen --all -o DIR [--fmi-version 2|3]   every plant: DIR/fmi2/<plant>.fmu, DIR/fmi3/<plant>.fmu
   validate FILE.fmu             fmpy.validation.validate_fmu + an instantiate/doStep smoke test
   lie PLANT [--output Y] [--state N=V] [--json]   cosim.cli.lie_report (fmu_src.lie)
   linearize PLANT [--state N=V] [--input N=V] [--json]   cosim.cli.linearization
@@ -88,10 +89,29 @@ def cmd_info(args) -> int:
 
 
 def cmd_gen(args) -> int:
+    """One plant's FMU at FILE, or with --all every plant's in DIR/fmi2/ and DIR/fmi3/ (a build
+    failure of one plant is reported and the others are still built; exit 1)."""
     from fmu_src.build import plant_fmu
-    path = plant_fmu(args.plant, _parse_assignments(args.set, "--set"), output=args.output)
-    print(path)
-    return 0
+    from fmu_src.plants import PLANT_IDS
+    if args.all == bool(args.plant):
+        raise CliError("gen: give either a PLANT or --all")
+    if not args.all:
+        print(plant_fmu(args.plant, _parse_assignments(args.set, "--set"), output=args.output,
+                        fmi_version=args.fmi_version or 2))
+        return 0
+    if args.set:
+        raise CliError("gen --all: --set applies to one plant; give a PLANT")
+    failed = []
+    for plant in PLANT_IDS:
+        for version in [args.fmi_version] if args.fmi_version else [2, 3]:
+            target = Path(args.output) / f"fmi{version}" / f"{plant}.fmu"
+            try:
+                print(plant_fmu(plant, output=target, fmi_version=version))
+            except Exception as exc:  # report every plant that fails, build the others
+                failed.append(plant)
+                print(f"flexcosim: {plant} (FMI {version}) failed: {type(exc).__name__}: {exc}",
+                      file=sys.stderr)
+    return 1 if failed else 0
 
 
 def validate(path: str | Path) -> list[str]:
@@ -284,9 +304,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("plant")
     p.add_argument("--json", action="store_true")
     p.set_defaults(fn=cmd_info)
-    p = sub.add_parser("gen", help="build a plant FMU")
-    p.add_argument("plant")
-    p.add_argument("-o", "--output", required=True, help="FMU file to write")
+    p = sub.add_parser("gen", help="build a plant FMU (co-simulation and model exchange)")
+    p.add_argument("plant", nargs="?")
+    p.add_argument("--all", action="store_true",
+                   help="every plant in FMI 2 and 3 (unless --fmi-version): DIR/fmi<v>/<plant>.fmu")
+    p.add_argument("-o", "--output", required=True, help="FMU file to write (--all: folder)")
+    p.add_argument("--fmi-version", type=int, choices=(2, 3),
+                   help="FMI version (default 2; --all: both)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter start value (repeatable)")
     p.set_defaults(fn=cmd_gen)
