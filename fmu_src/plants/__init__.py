@@ -6,7 +6,7 @@ import importlib
 
 from fmu_src.lagrange import PlantModel
 
-PLANT_IDS = ("flexible_joint", "variable_stiffness_joint")
+PLANT_IDS = ("flexible_joint", "variable_stiffness_joint", "serial_flexible_joint")
 
 
 class UnknownPlantError(KeyError):
