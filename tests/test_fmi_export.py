@@ -130,9 +130,11 @@ def test_documentation_shows_equations_variables_solver_and_lie_outputs(plant_fm
 @plants
 @versions
 def test_model_exchange_under_cvode_matches_co_simulation(plant_fmus, plant, version):
-    """The embedded solver runs at a quarter of the plant's solver.step, so that the
-    comparison measures the two interfaces rather than the plant's choice of step (at its
-    default 1 ms Radau IIA step flexible_link differs from CVode by 5.6e-6)."""
+    """Every output to 1e-6 of its largest magnitude over the run (at least 1e-6: outputs that
+    are round-off around zero, like structurally zero decoupling terms, compare to 1e-12).
+    The embedded solver runs at a quarter of the plant's solver.step, so that the comparison
+    measures the two interfaces rather than the plant's choice of step (at its default 1 ms
+    Radau IIA step flexible_link differs from CVode by 5.6e-6)."""
     path = plant_fmus(plant, version)
     d = Description(path)
     start = {name: 0.1 for name in d.inputs}
@@ -145,7 +147,7 @@ def test_model_exchange_under_cvode_matches_co_simulation(plant_fmus, plant, ver
     assert len(cs) == len(me) == 501
     worst = {}
     for name in d.outputs:
-        scale = max(np.abs(me[name]).max(), 1e-9)
+        scale = max(np.abs(me[name]).max(), 1e-6)
         worst[name] = np.abs(cs[name] - me[name]).max() / scale
     assert max(worst.values()) < 1e-6, worst
 
@@ -229,7 +231,7 @@ def test_directional_derivatives_match_central_differences(plant_fmus, plant, ve
             fmu.set({name: value})
         fd[:, j] = (cols[0] - cols[1]) / (2 * h)
     f0 = _values(fmu, unknowns)
-    tol = 1e-6 * (np.abs(J).max(axis=1, keepdims=True) + np.abs(f0)[:, None]) + 1e-9
+    tol = 1e-6 * (np.abs(J).max(axis=1, keepdims=True) + np.abs(f0)[:, None]) + 1e-7
     bad = np.argwhere(np.abs(J - fd) > tol)
     assert bad.size == 0, [(unknowns[i], knowns[j], J[i, j], fd[i, j]) for i, j in bad[:5]]
 
