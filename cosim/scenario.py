@@ -256,17 +256,10 @@ def _python_unit(path: Path, key: str, type_name: str, name: str, params: dict,
 
 def _plant_fmu(path: Path, key: str, spec: dict) -> Path:
     """The plant's FMU of the requested FMI version, built or taken from the cache."""
-    import inspect
     from fmu_src.build import plant_fmu
-    version = spec.get("fmi_version", "2.0")
-    kwargs = {"options": spec.get("options")}
-    if "fmi_version" in inspect.signature(plant_fmu).parameters:
-        kwargs["fmi_version"] = version
-    elif version != "2.0":
-        raise ScenarioError(path, f"{key}.fmi_version", f"FMI {version} plant FMUs are not "
-                            "available in this version of flexcosim; expected '2.0'")
     try:
-        return plant_fmu(spec["plant"], **kwargs)
+        return plant_fmu(spec["plant"], options=spec.get("options"),
+                         fmi_version=spec.get("fmi_version", "2.0"))
     except KeyError as exc:
         raise ScenarioError(path, f"{key}.plant", _message(exc)) from None
     except (TypeError, ValueError) as exc:

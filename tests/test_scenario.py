@@ -110,11 +110,9 @@ def test_fmi_version_key(tmp_path):
                                             r"\['2.0', '3.0'\], got '4.0'"):
         load_scenario(bad)
     three = _write(tmp_path, CLOSED.format(run="", plant='fmi_version = "3.0"'), "three.toml")
-    try:
-        result = cosim.run(three, stop_time=0.2, output=tmp_path / "three.mcap")
-    except ScenarioError as exc:  # FMI 3 export not available: a clear error
-        assert "units.plant.fmi_version" in str(exc) and "3.0" in str(exc)
-        return
+    result = cosim.run(three, stop_time=0.2, output=tmp_path / "three.mcap")
+    assert load_scenario(three).build_system().by_name["plant"].fmi_version == "3.0"
+    assert load_scenario(ok).build_system().by_name["plant"].fmi_version == "2.0"
     two = cosim.run(ok, stop_time=0.2, output=tmp_path / "two.mcap")
     assert result.status == two.status == "completed"
     params = json.loads(read_metadata(result.output)["parameters"]["plant"])

@@ -146,3 +146,15 @@ def test_unconnected_inputs_hold_their_defaults(tmp_path):
                tmp_path / "u.mcap", DT)
     np.testing.assert_array_equal(read_arrays(tmp_path / "u.mcap")["g"]["y"], [6.0] * 6)
     assert gain.seen == [(k * DT, 3.0) for k in range(6)]
+
+
+def test_run_in_a_worker_thread(tmp_path):
+    """Signal handlers are installed only in the main thread: a run in a thread (a Dask
+    worker, a notebook executor) works."""
+    import threading
+    results = []
+    thread = threading.Thread(target=lambda: results.append(cosim.run(
+        System([Clock("clk")], []), stop_time=0.01, output=tmp_path / "th.mcap")))
+    thread.start()
+    thread.join(30)
+    assert results and results[0].status == "completed" and results[0].steps == 6
