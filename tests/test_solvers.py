@@ -190,3 +190,10 @@ def test_newton_failure_is_an_fmi_error_naming_the_sub_step(tmp_path):
                                        r"doStep from t = 0.01\d* s \(sub-step 0.5 s\)"):
         unit.advance(5 * DT, 1.0, np.zeros(1))
     unit.close()
+    # the same plant with 10 sub-steps per 0.5 s doStep: the Jacobian of the doStep's start
+    # serves every sub-step (z' = z^2 changes it by 4x) and the result is still order 5
+    unit = FmuUnit("plant", fmu, {"solver.step": 0.05})
+    unit.reset(0.0, 0.5)
+    unit.advance(0.0, 0.5, np.zeros(1))
+    assert unit.output(0, None)[0] == pytest.approx(2.0, rel=1e-6)   # 1 / (1 - 0.5)
+    unit.close()

@@ -6,7 +6,8 @@ import importlib
 
 from fmu_src.lagrange import PlantModel
 
-PLANT_IDS = ("flexible_joint", "variable_stiffness_joint", "serial_flexible_joint")
+PLANT_IDS = ("flexible_joint", "variable_stiffness_joint", "serial_flexible_joint", "flexible_link",
+             "continuum_robot")
 
 
 class UnknownPlantError(KeyError):

@@ -8,11 +8,11 @@
 #include <string.h>
 
 /* Newton iteration of the Radau IIA stage equations.  Converged when every increment is at
- * most NEWTON_TOL times its scale |x_i| + |Z_i| + NEWTON_FLOOR * max_k(|x_k|, |Z_k|) (the floor
- * keeps components passing through zero from demanding more than round-off allows); diverged
- * when an increment's scaled norm does not shrink. */
+ * most NEWTON_TOL times its scale |x_i| + |Z_i| + dt sum_j |J_ij| |x_j|: the state, the stage
+ * increment and the size of the terms that make up dt x_i' (round-off of the stage equation is
+ * relative to these, so a rate near zero made of large cancelling terms still converges);
+ * diverged when the scaled increment does not shrink. */
 #define NEWTON_TOL 1e-10
-#define NEWTON_FLOOR 1e-4
 #define NEWTON_MAX_ITER 10
 #define FCS_STR(v) #v
 #define FCS_XSTR(v) FCS_STR(v)
@@ -26,6 +26,7 @@ struct FcsSolverWork {
     double *r;        /* 3nx: residual, then the Newton increment */
     double *fz;       /* 3nx: rhs at the stages */
     double *xs;       /* nx: one stage state x + Z_a */
+    double *terms;    /* nx: dt sum_j |J_ij| |x_j|, part of the increments' scale */
 };
 
 FcsSolverWork *fcs_solver_new(const FcsModel *m) {
@@ -40,7 +41,9 @@ FcsSolverWork *fcs_solver_new(const FcsModel *m) {
     w->r = calloc(n + 1, sizeof(double));
     w->fz = calloc(n + 1, sizeof(double));
     w->xs = calloc(nx + 1, sizeof(double));
-    if (!w->x_start || !w->jac || !w->newton || !w->piv || !w->z || !w->r || !w->fz || !w->xs) {
+    w->terms = calloc(nx + 1, sizeof(double));
+    if (!w->x_start || !w->jac || !w->newton || !w->piv || !w->z || !w->r || !w->fz || !w->xs ||
+        !w->terms) {
         fcs_solver_free(w);
         return NULL;
     }
@@ -57,6 +60,7 @@ void fcs_solver_free(FcsSolverWork *w) {
     free(w->r);
     free(w->fz);
     free(w->xs);
+    free(w->terms);
     free(w);
 }
 
@@ -101,28 +105,27 @@ static void radau_matrix(double A[9]) {
     A[8] = 1.0 / 9.0;
 }
 
-static FcsStatus newton_failure(FcsInstance *inst, long sub, long n_sub, double dt,
-                                const char *what, double value) {
-    fcs_log(inst, FCS_ERROR, "logStatusError",
-            "solver.method = 1 (radau_iia): Newton iteration failed in sub-step %ld of %ld of "
-            "the doStep from t = %.17g s (sub-step %g s): %s (%g); reduce solver.step",
-            sub + 1, n_sub, inst->time, dt, what, value);
-    return FCS_ERROR;
+/* Why a Newton solve failed: a phrase and the value it refers to. */
+typedef struct {
+    const char *what;
+    double value;
+} NewtonFailure;
+
+static int failed(NewtonFailure *f, const char *what, double value) {
+    f->what = what;
+    f->value = value;
+    return 0;
 }
 
-/* One Radau IIA sub-step of dt: solve Z = dt (A (x) I) F(x + Z) for the stage increments by
- * simplified Newton, then x <- x + Z_2 (the last stage is the end point). */
-static FcsStatus radau_step(FcsInstance *inst, const double A[9], double dt, long sub,
-                            long n_sub) {
+/* Factor I - dt (A (x) J) with J = d rhs / d x at inst->x into w->newton; 1 on success. */
+static int newton_matrix(FcsInstance *inst, const double A[9], double dt, NewtonFailure *f) {
     const int nx = inst->model->nx, n = 3 * nx;
     FcsSolverWork *w = inst->solver;
-    double *x = inst->x, previous = HUGE_VAL;
-    int a, b, i, j, it;
-    fcs_jac_rhs(inst, x, w->jac);
+    int a, b, i, j;
+    fcs_jac_rhs(inst, inst->x, w->jac);
     for (i = 0; i < nx * nx; i++)
         if (!isfinite(w->jac[i]))
-            return newton_failure(inst, sub, n_sub, dt, "the Jacobian d rhs / d x has a "
-                                  "non-finite entry", w->jac[i]);
+            return failed(f, "the Jacobian d rhs / d x has a non-finite entry", w->jac[i]);
     for (b = 0; b < 3; b++) {
         for (j = 0; j < nx; j++) {
             double *col = w->newton + (long)(b * nx + j) * n;
@@ -133,11 +136,24 @@ static FcsStatus radau_step(FcsInstance *inst, const double A[9], double dt, lon
         }
     }
     if ((i = fcs_lu_factor(w->newton, n, w->piv)) != 0)
-        return newton_failure(inst, sub, n_sub, dt, "the Newton matrix I - h (A x J) is "
-                              "singular at column", (double)i);
+        return failed(f, "the Newton matrix I - h (A x J) is singular at column", (double)i);
+    return 1;
+}
+
+/* Solve Z = dt (A (x) I) F(x + Z) for the stage increments by simplified Newton with the
+ * factors in w->newton, then x <- x + Z_2 (the last stage is the end point); 1 on success,
+ * leaving x unchanged on failure. */
+static int newton(FcsInstance *inst, const double A[9], double dt, NewtonFailure *f) {
+    const int nx = inst->model->nx, n = 3 * nx;
+    FcsSolverWork *w = inst->solver;
+    double *x = inst->x, previous = HUGE_VAL;
+    int a, i, j, it;
+    for (i = 0; i < nx; i++) w->terms[i] = 0.0;
+    for (j = 0; j < nx; j++)
+        for (i = 0; i < nx; i++) w->terms[i] += dt * fabs(w->jac[i + (long)j * nx] * x[j]);
     memset(w->z, 0, (size_t)n * sizeof(double));
     for (it = 1; it <= NEWTON_MAX_ITER; it++) {
-        double norm = 0.0, big = 0.0;
+        double norm = 0.0;
         for (a = 0; a < 3; a++) {
             for (i = 0; i < nx; i++) w->xs[i] = x[i] + w->z[a * nx + i];
             fcs_rhs(inst, w->xs, w->fz + a * nx);
@@ -145,40 +161,49 @@ static FcsStatus radau_step(FcsInstance *inst, const double A[9], double dt, lon
         for (a = 0; a < 3; a++) {
             for (i = 0; i < nx; i++) {
                 double *r = w->r + a * nx + i;
-                *r = -w->z[a * nx + i] + dt * (A[3 * a] * w->fz[i] + A[3 * a + 1] * w->fz[nx + i] +
-                                               A[3 * a + 2] * w->fz[2 * nx + i]);
+                *r = -w->z[a * nx + i] + dt * (A[3 * a] * w->fz[i] + A[3 * a + 1] * w->fz[nx + i]
+                                               + A[3 * a + 2] * w->fz[2 * nx + i]);
                 if (!isfinite(*r))
-                    return newton_failure(inst, sub, n_sub, dt, "the right-hand side is not "
-                                          "finite at a stage, stage equation residual", *r);
+                    return failed(f, "the right-hand side is not finite at a stage, stage "
+                                  "equation residual", *r);
             }
         }
         fcs_lu_solve(w->newton, n, w->piv, w->r);
-        for (i = 0; i < n; i++) {
-            w->z[i] += w->r[i];
-            if (fabs(w->z[i]) > big) big = fabs(w->z[i]);
-        }
-        for (i = 0; i < nx; i++)
-            if (fabs(x[i]) > big) big = fabs(x[i]);
+        for (i = 0; i < n; i++) w->z[i] += w->r[i];
         for (a = 0; a < 3; a++) {
             for (i = 0; i < nx; i++) {
-                const double scale = fabs(x[i]) + fabs(w->z[a * nx + i]) + NEWTON_FLOOR * big +
-                                     DBL_MIN;
+                const double scale = fabs(x[i]) + fabs(w->z[a * nx + i]) + w->terms[i] + DBL_MIN;
                 const double e = fabs(w->r[a * nx + i]) / scale;
                 if (!(e <= norm)) norm = e;  /* also propagates NaN */
             }
         }
         if (norm <= NEWTON_TOL) {
             for (i = 0; i < nx; i++) x[i] += w->z[2 * nx + i];
-            return FCS_OK;
+            return 1;
         }
         if (!(norm < previous))
-            return newton_failure(inst, sub, n_sub, dt, it == 1 ? "the first increment is "
-                                  "not finite" : "the iteration diverges: scaled increment",
-                                  norm);
+            return failed(f, it == 1 ? "the first increment is not finite"
+                                     : "the iteration diverges: scaled increment", norm);
         previous = norm;
     }
-    return newton_failure(inst, sub, n_sub, dt, "no convergence in " FCS_XSTR(NEWTON_MAX_ITER)
-                          " iterations, last scaled increment", previous);
+    return failed(f, "no convergence in " FCS_XSTR(NEWTON_MAX_ITER) " iterations, last scaled "
+                  "increment", previous);
+}
+
+/* One Radau IIA sub-step.  *factored is 1 when w->newton holds the factors of an earlier
+ * sub-step of this doStep: Newton tries that (stale) Jacobian first, and on failure again with
+ * the Jacobian at this sub-step's start; only a failure with a fresh Jacobian is an error. */
+static FcsStatus radau_step(FcsInstance *inst, const double A[9], double dt, long sub,
+                            long n_sub, int *factored) {
+    NewtonFailure f = {"", 0.0};
+    if (*factored && newton(inst, A, dt, &f)) return FCS_OK;
+    *factored = newton_matrix(inst, A, dt, &f);
+    if (*factored && newton(inst, A, dt, &f)) return FCS_OK;
+    fcs_log(inst, FCS_ERROR, "logStatusError",
+            "solver.method = 1 (radau_iia): Newton iteration failed in sub-step %ld of %ld of "
+            "the doStep from t = %.17g s (sub-step %g s): %s (%g); reduce solver.step",
+            sub + 1, n_sub, inst->time, dt, f.what, f.value);
+    return FCS_ERROR;
 }
 
 FcsStatus fcs_integrate(FcsInstance *inst, double h) {
@@ -186,6 +211,7 @@ FcsStatus fcs_integrate(FcsInstance *inst, double h) {
     const double max_step = inst->values[FCS_P_END(m) + FCS_RUNTIME_SOLVER_STEP];
     const int radau = method_value(inst) == FCS_SOLVER_RADAU_IIA;
     long n = (long)ceil(h / max_step * (1.0 - 1e-12)), s;
+    int factored = 0;
     double A[9], dt;
     if (n < 1) n = 1;
     dt = h / (double)n;
@@ -196,7 +222,7 @@ FcsStatus fcs_integrate(FcsInstance *inst, double h) {
     radau_matrix(A);
     memcpy(inst->solver->x_start, inst->x, (size_t)m->nx * sizeof(double));
     for (s = 0; s < n; s++) {
-        if (radau_step(inst, A, dt, s, n) != FCS_OK) {
+        if (radau_step(inst, A, dt, s, n, &factored) != FCS_OK) {
             memcpy(inst->x, inst->solver->x_start, (size_t)m->nx * sizeof(double));
             return FCS_ERROR;
         }

@@ -4,8 +4,9 @@
  * parameter solver.method (codes FCS_SOLVER_*, named in fmu_src/codegen.SOLVER_METHODS):
  *   FCS_SOLVER_RK4        classical explicit Runge-Kutta, order 4, 4 rhs evaluations per sub-step;
  *   FCS_SOLVER_RADAU_IIA  implicit Radau IIA, 3 stages, order 5, L-stable and stiffly accurate:
- *                         simplified Newton on the 3 nx stage equations with the generated
- *                         Jacobian at the sub-step start and a dense LU (fcs_linalg.h).
+ *                         simplified Newton on the 3 nx stage equations with a dense LU
+ *                         (fcs_linalg.h) of I - h (A (x) J), J the generated Jacobian at the
+ *                         start of the doStep, refreshed at a sub-step where it fails.
  * A Newton iteration that diverges or does not converge is FCS_ERROR with a message naming the
  * sub-step; the state is then left at the start of the doStep.  Nothing is carried from one
  * doStep to the next: the solver's work memory is scratch, the FMU's state is x alone. */
