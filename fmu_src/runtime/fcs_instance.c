@@ -99,6 +99,7 @@ void fcs_instance_reset(FcsInstance *inst) {
     for (i = 0; i < m->n_vars; i++) inst->values[i] = m->variables[i].start;
     memset(inst->x, 0, (size_t)m->nx * sizeof(double));
     memset(inst->limit_active, 0, (size_t)m->nlim + 1);
+    inst->outputs_stale = 0;
     inst->time = inst->start_time = 0.0;
 }
 
@@ -153,7 +154,8 @@ FcsStatus fcs_set_real(FcsInstance *inst, const unsigned int *vr, size_t n, cons
         }
         if (!check_value(inst, v, value[i])) return FCS_ERROR;
         inst->values[vr[i]] = value[i];
-        inst->outputs_stale = 1;
+        /* before the end of initialization the outputs are not computed yet */
+        if (phase == FCS_SET_RUNNING) inst->outputs_stale = 1;
     }
     return FCS_OK;
 }
