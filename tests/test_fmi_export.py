@@ -107,6 +107,12 @@ def test_fmu_rebuilt_from_its_own_sources_gives_the_same_results(plant_fmus, pla
                 zf.write(file, file.relative_to(root).as_posix())
     np.testing.assert_allclose(trajectory(rebuilt, 250), trajectory(original, 250),
                                rtol=1e-12, atol=1e-12)
+    derivatives = []
+    for path in (original, rebuilt):   # the same binary serves model exchange
+        fmu, unknowns, _ = _model_exchange_point(path)
+        derivatives.append(_values(fmu, unknowns))
+        fmu.free()
+    np.testing.assert_allclose(derivatives[1], derivatives[0], rtol=1e-12, atol=1e-12)
 
 
 @plants
