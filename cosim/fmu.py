@@ -197,8 +197,10 @@ class FmuUnit(Unit):
             raise self._error(f"{what}: {exc}") from None
 
     def _error(self, what: str) -> FmuError:
-        lines = "; ".join(f"[{status}] {text}" for status, _, text in self.log
-                          if status not in ("OK",))
+        """The failure of ``what``, quoting the FMU's error messages (earlier warnings are
+        history, not the cause: they are left out when an error was logged)."""
+        errors = [text for status, _, text in self.log if status in ("Error", "Fatal")]
+        lines = "; ".join(errors[-3:])
         return FmuError(f"unit {self.name!r} ({self.path.name}): {what} failed"
                         + (f": {lines}" if lines else ""))
 

@@ -190,7 +190,9 @@ def _describe_error(exc: BaseException, system: System) -> str:
             where = units[id(owner)]
         tb = tb.tb_next
     text = f"{type(exc).__name__}: {exc}"
-    return f"unit {where.name!r} ({type(where).__name__}): {text}" if where else text
+    if where is None or str(exc).startswith(f"unit {where.name!r}"):
+        return text  # the message already names its unit
+    return f"unit {where.name!r} ({type(where).__name__}): {text}"
 
 
 def _raise_interrupted(signum, frame):
