@@ -248,3 +248,18 @@ def test_libcosim_gives_the_same_outputs_as_fmpy(continuum_fmu):
         assert ex.step()
         y_cosim.append(obs.last_real_values(idx, [vr[o] for o in outs]))
     np.testing.assert_array_equal(np.array(y_cosim), y_fmpy[1:])
+
+
+def test_pd_example_moves_every_coordinate_towards_its_set_point(tmp_path):
+    import cosim
+    from pathlib import Path
+    example = Path(__file__).resolve().parents[1] / "examples" / "continuum_pd.toml"
+    result = cosim.run(example, output=tmp_path / "pd.mcap")
+    assert result.status == "completed", result.reason
+    plant = result.read()["plant"]
+    targets = dict(s1=0.32, s2=0.30, s3=0.28, theta1=0.3, theta2=-0.2, theta3=0.1)
+    start = dict(s1=0.30, s2=0.28, s3=0.26, theta1=0.0, theta2=0.0, theta3=0.0)
+    for name, target in targets.items():
+        final = plant[name].to_numpy()[-1]
+        progress = (final - start[name]) / (target - start[name])
+        assert 0.7 < progress < 1.0, (name, final)      # PD: short of the set point, no I

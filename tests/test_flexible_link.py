@@ -254,3 +254,22 @@ def test_libcosim_gives_the_same_outputs_as_fmpy(flexible_link_fmu):
         assert ex.step()
         y_cosim.append(obs.last_real_values(idx, out_vr))
     np.testing.assert_array_equal(np.array(y_cosim), y_fmpy[1:])
+
+
+def test_pid_example_reproduces_the_thesis_response_time(tmp_path):
+    import cosim
+    from pathlib import Path
+    example = Path(__file__).resolve().parents[1] / "examples" / "flexible_link_pid.toml"
+    result = cosim.run(example, output=tmp_path / "fl.mcap")
+    assert result.status == "completed", result.reason
+    plant = result.read()["plant"]
+    t, theta = plant.index.to_numpy(), plant["theta"].to_numpy()
+    t63 = t[np.argmax(theta > 1 - np.exp(-1))] - 0.1      # step at 0.1 s
+    assert t63 == pytest.approx(0.1, abs=0.01)            # thesis: response time 0.1 s
+    assert abs(theta[-1] - 1.0) < 1e-6 and theta.max() < 1.0 + 1e-6   # overdamped hub
+    tip, late = plant["tip_deflection"].to_numpy(), t > 0.5
+    k = np.flatnonzero(np.diff(np.sign(tip[late])) != 0)  # zero crossings, interpolated
+    tl, yl = t[late], tip[late]
+    crossings = tl[k] - yl[k] * (tl[k + 1] - tl[k]) / (yl[k + 1] - yl[k])
+    w = np.pi * (len(crossings) - 1) / (crossings[-1] - crossings[0])
+    assert w == pytest.approx(21.2, rel=0.01)             # rings at the clamped-free mode

@@ -156,9 +156,11 @@ def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled") -> Plant
         b.output(f"{c.name}_dot", c.vel, "m/s", f"rate of modal coordinate {j + 1}")
     if drive == "voltage":
         b.output("current", i, "A", "armature current")
+    b.limit("tip_deflection", tip, -0.1 * l, 0.1 * l, "warning",
+            "beyond the small-deflection range |w(l)| <= 0.1 l of the linear beam model")
     # 1e-6 relative accuracy against scipy Radau with N = 2 (docs/plants/flexible_link.md);
     # for more modes the step shrinks with the highest modal frequency, ∝ (λ_2 / λ_N)²
-    scale = min(1.0, (clamped_free_roots(2)[1] / mi["lam"][-1]) ** 2)
+    scale = min(1.0, float(clamped_free_roots(2)[1] / mi["lam"][-1]) ** 2)
     if drive == "voltage":   # stiff: L/R = 0.69 µs, RK4 would need > 1000 sub-steps
         b.solver = {"method": "radau_iia", "step": 5e-4 * scale}
     else:
