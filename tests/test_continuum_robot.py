@@ -108,20 +108,21 @@ def test_input_matrix_is_f_coeff_of_eq_14(model):
 
 
 def test_energy_is_conserved_without_dampers_and_inputs(model):
+    """Integrated by SUNDIALS CVODES (through CasADi, rtol = atol = 1e-13): an integrator
+    independent of the FMU's, and fast enough for 5 s of this 12-state plant."""
     values = {f"c{a}{i}": 0.0 for a in (1, 2) for i in (1, 2, 3)}
     m = model.with_values(values)
     p = m.parameter_values
-    rhs, energy = m.function("rhs"), m.function("energy")
-    jac = ca.Function("J", [m.x, m.u, m.d, m.p], [ca.jacobian(m.rhs, m.x)])
-    u, d = np.zeros(6), np.zeros(6)
+    energy = m.function("energy")
     x0 = np.r_[0.33, 0.25, 0.28, 0.4, -0.3, 0.5, 0.2, -0.1, 0.3, 1.0, -2.0, 3.0]
-    sol = solve_ivp(lambda t, x: np.array(rhs(x, u, d, p)).ravel(), (0, 5.0), x0,
-                    method="Radau", rtol=1e-13, atol=1e-13, t_eval=np.linspace(0, 5, 501),
-                    jac=lambda t, x: np.array(jac(x, u, d, p)))
-    assert sol.success
-    E = np.array([float(energy(x, p)) for x in sol.y.T])
+    free = ca.substitute(m.rhs, ca.vertcat(m.u, m.d), ca.DM.zeros(12))
+    integrate = ca.integrator("F", "cvodes", {"x": m.x, "p": m.p, "ode": free}, 0.0,
+                              np.linspace(0, 5, 501)[1:],
+                              {"abstol": 1e-13, "reltol": 1e-13, "max_num_steps": 200000})
+    xs = np.vstack([x0, np.array(integrate(x0=x0, p=p)["xf"]).T])
+    E = np.array([float(energy(x, p)) for x in xs])
     kinetic = np.array([float(energy(x, p)) - float(energy(np.r_[x[:6], np.zeros(6)], p))
-                        for x in sol.y.T])
+                        for x in xs])
     assert kinetic.max() > 0.1 * kinetic[0]        # a real exchange of energy took place
     drift = np.abs(E - E[0]).max() / (abs(E[0]) + kinetic.max())
     assert drift < 1e-8, drift
