@@ -6,11 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from scipy.integrate import solve_ivp
 
-from cosim.fmu import FmuUnit
 from fmu_src.lie import evaluate, lie_terms
 from fmu_src.plants import load_plant
+from zoh import fmu_outputs, radau_outputs
 
 DT = 0.002
 HOLD = 50
@@ -171,38 +170,6 @@ def continuum_fmu(fresh_fmu_cache):
     return plant_fmu("continuum_robot")
 
 
-def fmpy_outputs(fmu, inputs, names, parameters=None, times=None):
-    """Outputs at t = 0 and after each step; ``times`` (len(inputs) + 1,) replaces k DT."""
-    times = np.arange(len(inputs) + 1) * DT if times is None else times
-    unit = FmuUnit("plant", fmu, parameters)
-    unit.reset(0.0, DT)
-    idx = [unit.outputs.index(n) for n in names]
-    ys = [unit.output(0.0, None)[idx].copy()]
-    for k in range(len(inputs)):
-        unit.advance(times[k], times[k + 1] - times[k], inputs[k])
-        ys.append(unit.output(0.0, None)[idx].copy())
-    unit.close()
-    return np.array(ys)
-
-
-def scipy_outputs(m, inputs, names):
-    rhs, h = m.function("rhs"), m.function("h")
-    jac = ca.Function("J", [m.x, m.u, m.d, m.p], [ca.jacobian(m.rhs, m.x)])
-    p = m.parameter_values
-    keep = [[o.signal.name for o in m.outputs].index(n) for n in names]
-    x = np.array(m.function("x0")(p)).ravel()
-    states = [x]
-    for b in range(0, len(inputs), HOLD):
-        u, d = inputs[b, :6], inputs[b, 6:]
-        sol = solve_ivp(lambda t, xx: np.array(rhs(xx, u, d, p)).ravel(), (0, HOLD * DT), x,
-                        method="Radau", rtol=1e-10, atol=1e-12,
-                        t_eval=np.arange(1, HOLD + 1) * DT,
-                        jac=lambda t, xx: np.array(jac(xx, u, d, p)))
-        states.extend(sol.y.T)
-        x = sol.y[:, -1]
-    return np.array([np.array(h(xs, p)).ravel()[keep] for xs in states])
-
-
 def test_validate_fmu_reports_no_problems(continuum_fmu):
     assert validate_fmu(str(continuum_fmu)) == []
 
@@ -211,8 +178,8 @@ def test_fmu_matches_scipy_radau_over_5_s(model, continuum_fmu):
     names = physical_outputs(model)
     assert len(names) == 18     # 12 states and 3 section tips (x, z)
     inputs = input_sequence(N)
-    y_fmu = fmpy_outputs(continuum_fmu, inputs, names)
-    y_ref = scipy_outputs(model, inputs, names)
+    y_fmu = fmu_outputs(continuum_fmu, inputs, names)
+    y_ref = radau_outputs(model, inputs, names, HOLD)
     scale = np.abs(y_ref).max(axis=0)
     assert scale[names.index("tip1_x")] == 0.0     # section 1 stays on the z axis
     rel = np.abs(y_fmu - y_ref).max(axis=0) / np.where(scale > 0, scale, 1.0)
@@ -234,7 +201,7 @@ def test_libcosim_gives_the_same_outputs_as_fmpy(continuum_fmu):
     inputs = input_sequence(n)
     # libcosim's communication points are integer ns / 1e9 and its step sizes their
     # differences (not exactly DT from t = 0.016 s on): give fmpy the same ones
-    y_fmpy = fmpy_outputs(continuum_fmu, inputs, outs,
+    y_fmpy = fmu_outputs(continuum_fmu, inputs, outs,
                           times=np.arange(n + 1) * 2_000_000 / 1e9)
     ex = CosimExecution.from_step_size(step_size=int(DT * 1e9))
     idx = ex.add_local_slave(CosimLocalSlave(fmu_path=str(continuum_fmu),

@@ -5,12 +5,12 @@ libcosim."""
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from scipy.integrate import quad, solve_ivp
+from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from cosim.fmu import FmuUnit
 from fmu_src.lie import relative_degrees
 from fmu_src.plants import load_plant
+from zoh import fmu_outputs, radau_outputs
 from fmu_src.plants.flexible_link import clamped_free_roots, modal_integrals
 
 DT = 0.002
@@ -167,46 +167,14 @@ def flexible_link_fmu(fresh_fmu_cache):
 
 
 def fmpy_outputs(fmu, inputs, parameters=None, names=OUTPUTS, times=None):
-    """Outputs at t = 0 and after each step; ``times`` (len(inputs) + 1,) replaces k DT."""
-    times = np.arange(len(inputs) + 1) * DT if times is None else times
-    unit = FmuUnit("plant", fmu, parameters)
-    unit.reset(0.0, DT)
-    idx = [unit.outputs.index(n) for n in names]
-    ys = [unit.output(0.0, None)[idx].copy()]
-    for k in range(len(inputs)):
-        unit.advance(times[k], times[k + 1] - times[k], inputs[k])
-        ys.append(unit.output(0.0, None)[idx].copy())
-    unit.close()
-    return np.array(ys)
+    return fmu_outputs(fmu, inputs, names, parameters, times)
 
 
 def scipy_outputs(inputs, names=OUTPUTS):
-    """The symbolic model's rhs with scipy Radau (rtol 1e-10) over each hold block, mapped
-    through its output function h."""
-    m = load_plant("flexible_link")
-    rhs, h = m.function("rhs"), m.function("h")
-    p = m.parameter_values
-    keep = [[o.signal.name for o in m.outputs].index(n) for n in names]
-    x = np.zeros(m.nx)
-    states = [x]
-    for b in range(0, len(inputs), HOLD):
-        u, d = inputs[b, :1], inputs[b, 1:]
-        sol = solve_ivp(lambda t, xx: np.array(rhs(xx, u, d, p)).ravel(), (0, HOLD * DT), x,
-                        method="Radau", rtol=1e-10, atol=1e-14,
-                        t_eval=np.arange(1, HOLD + 1) * DT,
-                        jac=lambda t, xx: np.array(JAC(xx, u, d, p)))
-        states.extend(sol.y.T)
-        x = sol.y[:, -1]
-    return np.array([np.array(h(xs, p)).ravel()[keep] for xs in states])
+    """Radau over each hold block (atol 1e-14: the current is ~1e-4 A)."""
+    return radau_outputs(load_plant("flexible_link"), inputs, names, HOLD, atol=1e-14)
 
 
-def _jacobian():
-    import casadi as ca
-    m = load_plant("flexible_link")
-    return ca.Function("J", [m.x, m.u, m.d, m.p], [ca.jacobian(m.rhs, m.x)])
-
-
-JAC = _jacobian()
 
 
 #: libcosim's communication points: integer ns / 1e9; its step sizes are their differences,

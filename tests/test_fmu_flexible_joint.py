@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
-from scipy.integrate import solve_ivp
 
 from cosim.fmu import FmuUnit
 from fmu_src.plants import load_plant
+from zoh import fmu_outputs, radau_outputs, relative_errors
 
 DT = 0.002          # s, communication step
 HOLD = 50           # input changes every HOLD steps (0.1 s); zero-order hold in between
@@ -24,33 +24,9 @@ def input_sequence(n_steps):
 
 
 def fmpy_trajectory(fmu_path, inputs, parameters=None):
-    unit = FmuUnit("plant", fmu_path, parameters)
-    unit.reset(0.0, DT)
-    ys = [unit.output(0.0, None).copy()]
-    for k in range(len(inputs)):
-        unit.advance(k * DT, DT, inputs[k])
-        ys.append(unit.output((k + 1) * DT, None).copy())
-    unit.close()
-    return np.array(ys)
-
-
-def scipy_trajectory(inputs, K=40.0):
-    """The same equations from the symbolic model, integrated with Radau (rtol 1e-10) over
-    each zero-order-hold block."""
-    model = load_plant("flexible_joint")
-    rhs = model.function("rhs")
-    p = [1.0, 1.0, 5.0, K, 0.1, 0.0, 0.0, 0.0]
-    x = np.array([0.1, 0.0, 0.0, 0.0])
-    out = [x.copy()]
-    for b in range(0, len(inputs), HOLD):
-        u, d = inputs[b, :1], inputs[b, 1:]
-        t_eval = (np.arange(1, HOLD + 1)) * DT
-        sol = solve_ivp(lambda t, xx: np.array(rhs(xx, u, d, p)).ravel(), (0, HOLD * DT), x,
-                        method="Radau", rtol=1e-10, atol=1e-12, t_eval=t_eval)
-        out.extend(sol.y.T)
-        x = sol.y[:, -1]
-    states = np.array(out)  # [q, qm, q_dot, qm_dot]
-    return states[:, [0, 2, 1, 3]]  # output order q, q_dot, qm, qm_dot
+    """Every output of the FMU at t = 0 and after each step."""
+    names = FmuUnit("probe", fmu_path).outputs
+    return fmu_outputs(fmu_path, inputs, names, parameters)
 
 
 def test_validate_fmu_reports_no_problems(flexible_joint_fmu):
@@ -59,11 +35,10 @@ def test_validate_fmu_reports_no_problems(flexible_joint_fmu):
 
 def test_fmu_matches_scipy_radau_over_5_s(flexible_joint_fmu):
     inputs = input_sequence(N)
-    y_fmu = fmpy_trajectory(flexible_joint_fmu, inputs)[:, :4]  # q, q_dot, qm, qm_dot
-    y_ref = scipy_trajectory(inputs)
+    y_fmu = fmu_outputs(flexible_joint_fmu, inputs, OUTPUTS)
+    y_ref = radau_outputs(load_plant("flexible_joint"), inputs, OUTPUTS, HOLD)
     assert y_fmu.shape == y_ref.shape == (N + 1, 4)
-    scale = np.abs(y_ref).max(axis=0)
-    rel = np.abs(y_fmu - y_ref).max(axis=0) / scale
+    rel = relative_errors(y_fmu, y_ref)
     assert np.all(rel < 1e-6), dict(zip(OUTPUTS, rel))
 
 

@@ -18,6 +18,7 @@ from cosim.fmu import FmuError, FmuUnit
 from cosim.seed_trajectories import DampedSines
 from fmu_src.lie import evaluate, lie_terms, relative_degrees
 from fmu_src.plants import load_plant
+from zoh import fmu_outputs, radau_outputs, relative_errors
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANT = "variable_stiffness_joint"
@@ -169,28 +170,9 @@ def zoh_inputs(n_steps):
 
 def test_fmu_matches_scipy_radau_over_5_s(model, fmu):
     inputs = zoh_inputs(N)
-    p = model.parameter_values
-    rhs, h = model.function("rhs"), model.function("h")
-    x = np.array(model.function("x0")(p)).ravel()
-    ref = [np.array(h(x, p)).ravel()]
-    for k in range(0, N, HOLD):
-        u, d = inputs[k, :2], inputs[k, 2:]
-        sol = solve_ivp(lambda t, xx: np.array(rhs(xx, u, d, p)).ravel(), (0, HOLD * DT), x,
-                        method="Radau", rtol=1e-10, atol=1e-12,
-                        t_eval=np.arange(1, HOLD + 1) * DT)
-        ref += [np.array(h(xx, p)).ravel() for xx in sol.y.T]
-        x = sol.y[:, -1]
-    ref = np.array(ref)
-    unit = FmuUnit("plant", fmu)
-    unit.reset(0.0, DT)
-    ny = len(model.outputs)
-    got = [unit.output(0.0, None)[:ny].copy()]
-    for k in range(N):
-        unit.advance(k * DT, DT, inputs[k])
-        got.append(unit.output(0.0, None)[:ny].copy())
-    unit.close()
-    rel = np.abs(np.array(got) - ref).max(axis=0) / np.abs(ref).max(axis=0)
     names = [o.signal.name for o in model.outputs]
+    ref = radau_outputs(model, inputs, names, HOLD)
+    rel = relative_errors(fmu_outputs(fmu, inputs, names), ref)
     assert np.all(rel < 1e-6), dict(zip(names, rel))
     assert ref[:, names.index("K")].max() > 50 and ref[:, names.index("K")].min() < 5
 
