@@ -18,20 +18,11 @@ unsaturated output is at or beyond a limit and ki * e_k would drive it further b
 from __future__ import annotations
 
 import math
-from numbers import Real
 
 import numpy as np
 
+from cosim.checks import real
 from cosim.unit import Unit
-
-
-def _real(name: str, value, finite: bool = True) -> float:
-    """``value`` as a float, or ValueError naming ``name`` if it is not a real (finite) number."""
-    if (isinstance(value, bool) or not isinstance(value, Real) or math.isnan(value)
-            or (finite and math.isinf(value))):
-        kind = "a finite real number" if finite else "a real number (infinite allowed)"
-        raise ValueError(f"{name} must be {kind}, got {value!r}")
-    return float(value)
 
 
 class PID(Unit):
@@ -52,17 +43,17 @@ class PID(Unit):
                  u_min: float = -math.inf, u_max: float = math.inf, derivative_filter: float = 0.0,
                  setpoint_weight_b: float = 1.0):
         super().__init__(name)
-        self.kp = _real("kp", kp)
-        self.ki = _real("ki", ki)
-        self.kd = _real("kd", kd)
-        self.u_min = _real("u_min", u_min, finite=False)
-        self.u_max = _real("u_max", u_max, finite=False)
+        self.kp = real("kp", kp)
+        self.ki = real("ki", ki)
+        self.kd = real("kd", kd)
+        self.u_min = real("u_min", u_min, allow_infinite=True)
+        self.u_max = real("u_max", u_max, allow_infinite=True)
         if not self.u_min < self.u_max:
             raise ValueError(f"u_min must be less than u_max, got u_min={u_min!r}, u_max={u_max!r}")
-        self.derivative_filter = _real("derivative_filter", derivative_filter)
+        self.derivative_filter = real("derivative_filter", derivative_filter)
         if self.derivative_filter < 0.0:
             raise ValueError(f"derivative_filter must be >= 0 s, got {derivative_filter!r}")
-        self.setpoint_weight_b = _real("setpoint_weight_b", setpoint_weight_b)
+        self.setpoint_weight_b = real("setpoint_weight_b", setpoint_weight_b)
         self.y = np.zeros(1)
         self.reset(0.0, 0.0)
 

@@ -368,6 +368,9 @@ def main(argv: list[str] | None = None) -> int:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         print(f"flexcosim: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except (RuntimeError, OSError) as exc:  # a failed FMU build, an unwritable output file
+        print(f"flexcosim: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # before or after a run (a run itself stops cleanly)
         print("flexcosim: interrupted", file=sys.stderr)
         return 130

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from cosim.randomness import RandomUnit
-from cosim.references import finite
+from cosim.checks import finite
 from cosim.unit import Unit
 
 

@@ -9,19 +9,12 @@ from __future__ import annotations
 
 import bisect
 import math
-from numbers import Real
 from typing import Sequence
 
 import numpy as np
 
+from cosim.checks import finite
 from cosim.unit import Unit
-
-
-def finite(name: str, value) -> float:
-    """``value`` as a float, or ValueError naming ``name`` if it is not a finite real number."""
-    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    return float(value)
 
 
 class Reference(Unit):

@@ -15,7 +15,8 @@ import cmath
 import math
 from typing import Sequence
 
-from cosim.references import Reference, finite
+from cosim.checks import finite
+from cosim.references import Reference
 
 
 def _numbers(name: str, values, n: int | None = None) -> tuple[float, ...]:

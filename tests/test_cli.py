@@ -153,3 +153,17 @@ def test_malformed_scenarios_name_file_and_key(tmp_path, capsys, monkeypatch, te
     err = capsys.readouterr().err
     assert str(path) in err and needle in err, err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_failed_fmu_build_is_one_line_and_exit_1(capsys, monkeypatch, tmp_path):
+    from cosim.cli import main
+    from fmu_src import build
+
+    def broken_gcc(sources, library):
+        raise build.BuildError(f"gcc failed building {library.name}:\nall.c:1: error: boom")
+    monkeypatch.setattr(build, "compile_binary", broken_gcc)
+    out = tmp_path / "x.fmu"   # K = 41.5: content no earlier test has put in the cache
+    assert main(["gen", "flexible_joint", "-o", str(out), "--set", "K=41.5"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("flexcosim: error: gcc failed building flexible_joint.so")
+    assert "Traceback" not in err and not out.exists()
