@@ -3,17 +3,9 @@ co-simulation FMU of a symbolic unit type (controllers.compiled.controller_fmu).
 
 from __future__ import annotations
 
-import argparse
-
 from cosim.cli.command import CliError, Command
-from fmu_src.conventions import DEFAULT_FMI_VERSION, FMI_VERSIONS, fmi_version_number
-
-
-def _fmi_version(text: str) -> int:
-    try:
-        return fmi_version_number(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+from cosim.cli.plants import _fmi_version  # the one --fmi-version check of the FMU builders
+from fmu_src.conventions import DEFAULT_FMI_VERSION, FMI_VERSIONS
 
 
 def _arguments(p) -> None:
