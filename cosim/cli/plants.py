@@ -90,7 +90,13 @@ def gen(args) -> int:
     if args.all == bool(args.plant):
         raise CliError("gen: give either a PLANT or --all")
     if not args.all:
-        print(plant_fmu(args.plant, assignments(args.set, "--set"), output=args.output,
+        from fmu_src.parameter_check import ParameterRangeError, check_parameters
+        values = assignments(args.set, "--set")
+        try:
+            check_parameters(values, args.plant)
+        except ParameterRangeError as exc:
+            raise CliError(f"--set {exc.key}: {exc}") from None
+        print(plant_fmu(args.plant, values, output=args.output,
                         fmi_version=args.fmi_version or DEFAULT_FMI_VERSION))
         return 0
     if args.set:

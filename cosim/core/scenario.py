@@ -254,6 +254,11 @@ def _check_fmu_parameters(path: Path, key: str, fmu: Path, params: dict) -> None
             raise ScenarioError(path, f"{key}.parameters.{pname}",
                                 f"FMU {fmu.name} has no parameter {pname!r}; "
                                 f"expected one of {valid}")
+    from fmu_src.parameter_check import ParameterRangeError, check_parameters
+    try:
+        check_parameters(params, md)
+    except ParameterRangeError as exc:
+        raise ScenarioError(path, f"{key}.parameters.{exc.key}", str(exc)) from None
 
 
 def _message(exc: Exception) -> str:

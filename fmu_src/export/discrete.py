@@ -24,6 +24,7 @@ from types import SimpleNamespace
 
 from fmu_src.export import codegen
 from fmu_src.conventions import FMU_SUFFIX, fmi_version_number
+from fmu_src.model.ranges import Range
 from fmu_src.export.build import SOURCE_FILES, built_fmu, with_runtime, write_descriptions
 from fmu_src.export.model_description import _exponents
 from fmu_src.model.discrete import SAMPLE_PERIOD, SEED, DiscreteSystem
@@ -50,8 +51,8 @@ def _unit(unit: str, description: str) -> tuple[str, str]:
 def _variable(name, causality, variability, start, unit, description, lower=-math.inf,
               upper=math.inf, positive=False) -> codegen.Variable:
     unit, description = _unit(unit, description)
-    return codegen.Variable(name, causality, variability, start, unit, description, lower,
-                            upper, positive)
+    return codegen.Variable(name, causality, variability, start, unit, description,
+                            Range.declared(positive, lower, upper))
 
 
 def variables(system: DiscreteSystem) -> list[codegen.Variable]:

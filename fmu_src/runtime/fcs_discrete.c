@@ -51,7 +51,7 @@ FcsStatus fcs_discrete_enter_sample(FcsInstance *inst) {
     fcs_discrete_sample(inst);
     for (i = 0; i < m->nx; i++) {
         if (!isfinite(inst->x[i])) {
-            fcs_log(inst, FCS_ERROR, "logStatusError",
+            fcs_log(inst, FCS_ERROR, FCS_CATEGORY_ERROR,
                     "%s became %g at t = %g s: the state update is not finite",
                     m->variables[FCS_X_BEGIN(m) + i].name, inst->x[i], inst->time);
             return FCS_ERROR;
@@ -65,12 +65,12 @@ FcsStatus fcs_discrete_check(FcsInstance *inst) {
     const FcsDiscrete *d = inst->model->discrete;
     const double seed = d->nw ? inst->values[d->seed_vr] : 0.0;
     if (!(sample_period(inst) > 0)) {
-        fcs_log(inst, FCS_ERROR, "logStatusError", "Ts = %g s must be > 0",
+        fcs_log(inst, FCS_ERROR, FCS_CATEGORY_ERROR, "Ts = %g s must be > 0",
                 sample_period(inst));
         return FCS_ERROR;
     }
     if (seed != floor(seed) || seed < 0 || seed > TWO_POW_53) {
-        fcs_log(inst, FCS_ERROR, "logStatusError",
+        fcs_log(inst, FCS_ERROR, FCS_CATEGORY_ERROR,
                 "seed = %.17g must be a whole number in [0, 2^53]", seed);
         return FCS_ERROR;
     }
@@ -83,7 +83,7 @@ FcsStatus fcs_discrete_step(FcsInstance *inst, double h) {
     const double n = floor(h / ts + 0.5);
     uint64_t k, i;
     if (n < 1 || fabs(h - n * ts) > SAMPLE_RTOL * h) {
-        fcs_log(inst, FCS_ERROR, "logStatusError",
+        fcs_log(inst, FCS_ERROR, FCS_CATEGORY_ERROR,
                 "doStep: communicationStepSize = %.17g s is not a whole multiple of the sample "
                 "period Ts = %.17g s", h, ts);
         return FCS_ERROR;
@@ -92,7 +92,7 @@ FcsStatus fcs_discrete_step(FcsInstance *inst, double h) {
     for (i = 0; i < (uint64_t)n; i++) {
         inst->time = inst->start_time + (double)(k + i) * ts;
         fcs_discrete_sample(inst);
-        fcs_rhs(inst, inst->x, inst->xdot); /* xdot: the next state x_{k+i+1} */
+        fcs_plant_rhs(&inst->plant, inst->x, inst->xdot); /* xdot: the next state x_{k+i+1} */
         memcpy(inst->x, inst->xdot, (size_t)m->nx * sizeof(double));
     }
     inst->time = inst->start_time + (double)(k + (uint64_t)n) * ts;
