@@ -2,9 +2,15 @@
 
 Inputs and outputs go through ctypes arrays allocated once; numpy views over them make the
 per-step work a slice copy, one ``fmi2SetReal``/``fmi3SetFloat64``, one ``fmi2DoStep``/
-``fmi3DoStep`` and one ``fmi2GetReal``/``fmi3GetFloat64``. Outputs are read after every step
-and returned from :meth:`FmuUnit.output` without a call, so an output read at t reflects the
-FMU's state at t.
+``fmi3DoStep`` and one ``fmi2GetReal``/``fmi3GetFloat64``.
+
+Direct feedthrough comes from the ModelStructure: an FMU is feedthrough when an output depends
+on an input (an output without a ``dependencies`` attribute depends on all of them). For such an
+FMU, :meth:`FmuUnit.output` sets the inputs at t and reads the outputs at t (in the System's
+feedthrough order), and :meth:`FmuUnit.advance` only steps; so a controller FMU gives the same
+loop as its in-process twin. For the others, the outputs are read after every step and
+returned from :meth:`FmuUnit.output` without a call, so an output read at t reflects the FMU's
+state at t.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from __future__ import annotations
 import ctypes
 from ctypes import c_double
 import hashlib
+import itertools
 import os
 import shutil
 import tempfile
@@ -29,6 +36,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 
+from cosim.core.native import NativeUnit
 from cosim.core.unit import Unit
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
@@ -36,6 +44,20 @@ _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pend
 _REAL_TYPE = {"2.0": "Real", "3.0": "Float64"}
 _STEP_FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"),
                    "3.0": ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
+
+
+#: FMI 2 units by componentEnvironment, for the one logger fmpy's proxy allows per process.
+_FMI2_UNITS: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+_LOG_KEYS = itertools.count(1)
+
+
+def _fmi2_log(env, instance, status, category, message) -> None:
+    unit = _FMI2_UNITS.get(env or 0)
+    if unit is not None:
+        unit._on_log(env, status, category, message)
+
+
+_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_log)
 
 
 class FmuError(RuntimeError):
@@ -108,9 +130,7 @@ class FmuUnit(Unit):
         self.output_units = tuple(v.unit or "" for v in outs)
         self.input_defaults = tuple(float(v.start or 0.0) for v in ins)
         self._n_in, self._n_out = len(ins), len(outs)
-        # direct feedthrough: an output that depends on an input (states are knowns too)
-        self.feedthrough = any(d.causality == "input" for u in self.md.outputs
-                               for d in (u.dependencies or ()))
+        self.feedthrough = _feedthrough(self.md, bool(ins))
         self.parameters = dict(parameters or {})
         for pname in self.parameters:
             var = by_name.get(pname)
@@ -121,6 +141,7 @@ class FmuUnit(Unit):
         self._in_vr, self._in_buf, self.input_buffer = _buffers([v.valueReference for v in ins])
         self._out_vr, out_buf, y = _buffers([v.valueReference for v in outs])
         self._out_keep = out_buf  # y is a view of it until bind_outputs
+        self._c_t = c_double()  # the communication point, passed to doStep without allocating
         self.bind_outputs(y)
         self.log: deque[tuple[str, str, str]] = deque(maxlen=20)
         self.advisories: list[str] = []
@@ -129,11 +150,14 @@ class FmuUnit(Unit):
 
     # --- lifecycle ---------------------------------------------------------------------
     def _callbacks(self) -> fmi2CallbackFunctions:
-        def logger(env, instance, status, category, message):
-            self._on_log(env, status, category, message)
-
+        """FMI 2 callbacks whose logger reaches this unit's log. fmpy's proxy (which formats
+        the variadic message) keeps one logger per process, so every unit registers the same
+        dispatcher and is told apart by its componentEnvironment."""
+        key = next(_LOG_KEYS)
+        _FMI2_UNITS[key] = self
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _FMI2_LOGGER
+        cb.componentEnvironment = key
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         from fmpy.logging import addLoggerProxy
@@ -255,28 +279,65 @@ class FmuUnit(Unit):
             y[:] = self.y
         self.y = y
         self._out_ptr = ctypes.c_void_p(y.ctypes.data)
+        if getattr(self, "_fmu", None) is not None:
+            self._prepare_calls()
+
+    def _prepare_calls(self) -> None:
+        """The argument tuples of the per-step calls (instance, buffers, communication point
+        and step objects), built once per instance and output binding: a call is then one
+        attribute lookup and one ctypes call."""
+        comp = self._c_comp
+        self._set_args = (comp, self._in_vr, self._c_n_in, self._in_buf, *self._set_tail)
+        self._get_args = (comp, self._out_vr, self._c_n_out, self._out_ptr, *self._get_tail)
+        self._step_args = (comp, self._c_t, self._c_dt, *self._step_tail)
 
     def output(self, t: float, u: np.ndarray) -> np.ndarray:
+        """y(t): a feedthrough FMU gets the inputs ``u`` at t and computes its outputs from
+        them; another's were read after its last step."""
+        if self.feedthrough:
+            if self._n_in:
+                if u is not self.input_buffer:
+                    self.input_buffer[:] = u
+                if self._set_real(*self._set_args) > 1:
+                    raise self._error(f"setting the inputs at t = {t:.6g} s")
+            if self._get_real(*self._get_args) > 1:
+                raise self._error(f"getting the outputs at t = {t:.6g} s")
         return self.y
 
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
-        comp = self._c_comp
-        if self._n_in:
+        """doStep from t over dt with ``u`` held: a feedthrough FMU has them from
+        :meth:`output` (set again only if ``u`` is not its input buffer); another gets them now
+        and its outputs at t + dt are read after the step."""
+        if self._n_in and (not self.feedthrough or u is not self.input_buffer):
             if u is not self.input_buffer:
                 self.input_buffer[:] = u
-            if self._set_real(comp, self._in_vr, self._c_n_in, self._in_buf,
-                              *self._set_tail) > 1:
+            if self._set_real(*self._set_args) > 1:
                 raise self._error(f"setting the inputs at t = {t:.6g} s")
         if dt != self._dt:
             self._dt, self._c_dt = dt, c_double(dt)
-        if self._do_step(comp, c_double(t), self._c_dt, *self._step_tail) > 1:
+            self._prepare_calls()
+        self._c_t.value = t
+        if self._do_step(*self._step_args) > 1:
             raise self._error(f"doStep at t = {t:.6g} s")
-        if self._get_real(comp, self._out_vr, self._c_n_out, self._out_ptr, *self._get_tail) > 1:
+        if not self.feedthrough and self._get_real(*self._get_args) > 1:
             raise self._error(f"getting the outputs at t = {t:.6g} s")
 
+    def native(self) -> NativeUnit:
+        """What a loop in C needs to step this unit (after :meth:`reset`)."""
+        return NativeUnit(self.name, int(self.fmi_version[0]), self._fmu.dll._handle,
+                          self._comp, self._in_vr, self._n_in, self._out_vr, self._n_out,
+                          self.feedthrough, self.period,
+                          tuple(ctypes.cast(fn, ctypes.c_void_p).value for fn in
+                                (self._set_real, self._do_step, self._get_real)),
+                          self._in_buf, self._out_ptr.value)
+
     def _read_outputs(self) -> None:
-        if self._get_real(self._c_comp, self._out_vr, self._c_n_out, self._out_ptr,
-                          *self._get_tail) > 1:
+        """After (re)initialization: the per-step calls prepared, the outputs read (those of a
+        feedthrough FMU are read by output(t), with the inputs at t)."""
+        self._prepare_calls()
+        if self.feedthrough:
+            return
+        if self._get_real(*self._get_args) > 1:
             raise self._error("getting the outputs after initialization")
 
     def _call(self, what: str, fn) -> None:
@@ -299,6 +360,14 @@ class FmuUnit(Unit):
         digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
         return {"fmu": str(self.path), "sha256": digest, "guid": self.md.guid,
                 "model": self.md.modelName, "parameters": self.parameters}
+
+
+def _feedthrough(md, has_inputs: bool) -> bool:
+    """Whether an output depends on an input, by the ModelStructure (an output without
+    ``dependencies`` depends on every known, inputs included)."""
+    return has_inputs and any(
+        u.dependencies is None or any(d.causality == "input" for d in u.dependencies)
+        for u in md.outputs)
 
 
 def _raw_function(dll: ctypes.CDLL, name: str):

@@ -39,10 +39,10 @@ from fmu_src.export.model_description import build_description_xml, model_descri
 RUNTIME_DIR = Path(__file__).parents[1] / "runtime"
 RUNTIME_SOURCES = ("fcs_log.c", "fcs_plant.c", "fcs_linalg.c", "fcs_resolution.c",
                    "fcs_solver.c", "fcs_instance.c", "fcs_machine.c", "fcs_me.c", "fcs_state.c",
-                   "fcs_partials.c")
+                   "fcs_partials.c", "fcs_discrete.c")
 RUNTIME_HEADERS = ("fcs_model.h", "fcs_log.h", "fcs_plant.h", "fcs_linalg.h", "fcs_resolution.h",
                    "fcs_solver.h", "fcs_instance.h", "fcs_machine.h", "fcs_me.h", "fcs_state.h",
-                   "fcs_partials.h")
+                   "fcs_partials.h", "fcs_discrete.h")
 #: The FMI layer of each version, the binary's only exported functions.
 FMI_LAYERS = {2: "fmi2.c", 3: "fmi3.c"}
 #: Binary folders: FMI 2 platform names, FMI 3 platform tuples.
@@ -87,15 +87,22 @@ def write_sources(model: PlantModel, directory: Path, fmi_version: int | str = 2
                              default=str).encode())
     digest.update(json.dumps([(L.what, L.severity, L.explanation) for L in model.limits])
                   .encode())
+    token = with_runtime(directory, fmi_version, digest, GENERATORS)
+    (directory / "model.c").write_text(codegen.model_table_c(model, token))
+    return token
+
+
+def with_runtime(directory: Path, fmi_version: int, digest, generators) -> str:
+    """Copy the runtime and the FMI layer into ``directory`` and write ``all.c``; returns the
+    token: ``digest`` (of the generated parts) updated with the runtime and the
+    ``generators`` (file names in this folder)."""
     for name in RUNTIME_SOURCES + RUNTIME_HEADERS + (FMI_LAYERS[fmi_version],):
         shutil.copy(RUNTIME_DIR / name, directory / name)
         digest.update((RUNTIME_DIR / name).read_bytes())
-    for name in GENERATORS:
+    for name in generators:
         digest.update((Path(__file__).parent / name).read_bytes())
-    token = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
-    (directory / "model.c").write_text(codegen.model_table_c(model, token))
     (directory / "all.c").write_text(_amalgamation(fmi_version))
-    return token
+    return "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
 
 
 def stage_fmu(model: PlantModel, root: Path, fmi_version: int | str = 2) -> str:
@@ -105,14 +112,20 @@ def stage_fmu(model: PlantModel, root: Path, fmi_version: int | str = 2) -> str:
     xml = model_description_xml(model, token, source_files=SOURCE_FILES,
                                 generated=datetime.datetime.now(datetime.timezone.utc),
                                 fmi_version=fmi_version)
+    write_descriptions(root, model.name, fmi_version, xml,
+                       documentation_html(model, fmi_version, token))
+    return token
+
+
+def write_descriptions(root: Path, identifier: str, fmi_version: int, xml: str,
+                       html: str) -> None:
+    """modelDescription.xml, FMI 3's sources/buildDescription.xml, documentation/index.html."""
     (root / "modelDescription.xml").write_text(xml)
     if fmi_version == 3:
         (root / "sources" / "buildDescription.xml").write_text(
-            build_description_xml(model.name, SOURCE_FILES))
+            build_description_xml(identifier, SOURCE_FILES))
     (root / "documentation").mkdir(exist_ok=True)
-    (root / "documentation" / "index.html").write_text(
-        documentation_html(model, fmi_version, token))
-    return token
+    (root / "documentation" / "index.html").write_text(html)
 
 
 def binary_path(root: Path, identifier: str, fmi_version: int | str) -> Path:
@@ -154,8 +167,15 @@ def build_fmu(model: PlantModel, path: Path | str, fmi_version: int | str = 2) -
     ``path``; returns ``path``."""
     fmi_version = fmi_version_number(fmi_version)
     model = exported_model(model)
+    return built_fmu(lambda root: stage_fmu(model, root, fmi_version), model.name, fmi_version,
+                     path)
+
+
+def built_fmu(stage, identifier: str, fmi_version: int, path: Path | str) -> Path:
+    """Stage (``stage(root)`` writes everything but the binary), compile and zip an FMU at
+    ``path``."""
     with tempfile.TemporaryDirectory(prefix="flexcosim-build-") as tmp:
         root = Path(tmp)
-        stage_fmu(model, root, fmi_version)
-        compile_binary(root / "sources", binary_path(root, model.name, fmi_version))
+        stage(root)
+        compile_binary(root / "sources", binary_path(root, identifier, fmi_version))
         return zip_fmu(root, Path(path))

@@ -1,5 +1,6 @@
 /* Shared instance operations; see fcs_instance.h. */
 #include "fcs_instance.h"
+#include "fcs_discrete.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -265,9 +266,11 @@ FcsStatus fcs_initialize(FcsInstance *inst) {
         if (!check_value(inst, &m->variables[vr], inst->values[vr]) ||
             (m->variables[vr].deviation_of && !check_true_value(inst, vr, inst->values[vr])))
             return FCS_ERROR;
+    if (m->discrete && fcs_discrete_check(inst) != FCS_OK) return FCS_ERROR;
     fcs_plant_eval(&inst->plant, &m->x0, inst->plant.p, NULL, NULL, inst->x);
     fcs_solver_reset(inst->solver);
     inst->time = inst->start_time;
+    if (m->discrete) return fcs_discrete_enter_sample(inst);
     return fcs_update_outputs(inst);
 }
 
@@ -296,6 +299,7 @@ FcsStatus fcs_do_step(FcsInstance *inst, double t, double h) {
             return FCS_ERROR;
         }
     }
+    if (m->discrete) return fcs_discrete_step(inst, h);
     settings.method = runtime[FCS_RUNTIME_SOLVER_METHOD];
     settings.max_step = runtime[FCS_RUNTIME_SOLVER_STEP];
     settings.strict = strict(inst);
