@@ -49,7 +49,8 @@ def _killed(tmp_path, fmu, args, enough) -> tuple[Path, Path]:
 
 def _check_standard(path: Path) -> int:
     """The standard reader reads every message through the summary's indexes; steps 0 … n−1
-    of every unit; returns n (the stop record's steps)."""
+    of every unit, every 10th on /scene (50 Hz at 2 ms); returns n (the stop record's
+    steps)."""
     stop = read_metadata(path)["stop"]
     n = int(stop["steps"])
     assert stop["status"] == "recovered" and n > 0
@@ -60,10 +61,11 @@ def _check_standard(path: Path) -> int:
         steps = {}
         for _, channel, message in reader.iter_messages():
             steps.setdefault(channel.topic, []).append(message.log_time // 2_000_000)
-    assert summary.statistics.message_count == 3 * n
+    assert summary.statistics.message_count == 3 * n + len(range(0, n, 10))
     for topic, ks in steps.items():
-        np.testing.assert_array_equal(ks, np.arange(n), err_msg=topic)
-    assert set(steps) == {"/plant", "/reference", "/pid"}
+        np.testing.assert_array_equal(ks, np.arange(0, n, 10 if topic == "/scene" else 1),
+                                      err_msg=topic)
+    assert set(steps) == {"/plant", "/reference", "/pid", "/scene"}
     return n
 
 

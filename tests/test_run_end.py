@@ -43,8 +43,8 @@ parameters = {{ kp = 10.0, kd = 1.0 }}
 
 def check_complete(path: Path, status: str, reason: str) -> int:
     """The file is finalized (indexed summary readable), every unit has samples k = 0 … n−1,
-    the standard reader's message counts equal n per unit and the stop record says why;
-    returns n."""
+    the standard reader's message counts equal n per unit (a plant's /scene: one every 10
+    steps, 50 Hz at 2 ms) and the stop record says why; returns n."""
     stop = read_metadata(path)["stop"]
     assert stop["status"] == status and reason in stop["reason"], stop
     n = int(stop["steps"])
@@ -57,7 +57,11 @@ def check_complete(path: Path, status: str, reason: str) -> int:
         counts = {}
         for _, channel, _ in reader.iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    assert set(summary.statistics.channel_message_counts.values()) == {n}
+    per_topic = {summary.channels[i].topic: count
+                 for i, count in summary.statistics.channel_message_counts.items()}
+    assert per_topic == counts
+    scene = counts.pop("/scene", None)
+    assert scene in (None, len(range(0, n, 10)))
     assert counts == {f"/{unit}": n for unit in data}
     return n
 

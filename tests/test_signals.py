@@ -54,8 +54,9 @@ def _interrupt(tmp_path: Path, scenario: Path, i: int) -> int:
         counts = {}
         for _, channel, _ in reader.iter_messages(log_time_order=False):
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        assert reader.get_summary().statistics.message_count == 2 * n
-    assert counts == {"/plant": n, "/pid": n}, out
+        scene = len(range(0, n, 10))  # the plant drawn at 50 Hz: every 10th step of 2 ms
+        assert reader.get_summary().statistics.message_count == 2 * n + scene
+    assert counts == {"/plant": n, "/pid": n, "/scene": scene}, out
     assert not Path(f"{out}.partial").exists()
     out.unlink()
     return n
