@@ -26,3 +26,17 @@ def test_scenarios_doc_holds_every_declared_key_and_registered_type():
     for name in own:
         assert f"#### `{name}` (" in text, name
     assert "| `step` | a real number > 0 [s] | `0.002` |" in text
+
+
+def test_readme_frames_exist_and_show_the_command_that_made_them():
+    """Every image of the README is a PNG in docs/, and the animate command that writes it is
+    shown in the code block after it."""
+    import re
+    text = (ROOT / "README.md").read_text()
+    images = re.findall(r"!\[[^\]]*\]\((docs/[^)]+\.png)\)", text)
+    assert {"docs/images/flexible_link.png", "docs/images/continuum_robot.png"} <= set(images)
+    for image in images:
+        assert (ROOT / image).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", image
+        after = text[text.index(f"]({image})"):]
+        block = after[after.index("```"):][:after[after.index("```") + 3:].index("```") + 3]
+        assert re.search(rf"flexcosim animate \S+\.mcap .*-o {re.escape(image)}", block), image
