@@ -11,17 +11,7 @@ import cosim
 from cosim.analysis.animate import AnimationError, animate, animator
 from cosim.cli import main
 from cosim.recording.reader import read
-
-FLEXIBLE_LINK = """
-connections = ["volts.r -> plant.V"]
-[run]
-stop_time = 0.3
-[units.plant]
-plant = "flexible_link"
-[units.volts]
-type = "step"
-parameters = { initial = 0.0, final = 2.0, time = 0.02 }
-"""
+from scene_runs import CONTINUUM, FLEXIBLE_LINK, row_at
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +31,7 @@ def recorded(tmp_path_factory, plant_fmus):
 
 
 def _row(path, t):
-    df = read(path)["plant"]
-    return df.iloc[int(np.argmin(np.abs(df.index.to_numpy() - t)))]
+    return row_at(read(path)["plant"], t)
 
 
 @pytest.mark.parametrize("exaggerate", [1.0, 4.0])
@@ -68,17 +57,7 @@ def test_flexible_link_frames_draw_the_recorded_tip(recorded, exaggerate):
 
 
 def test_continuum_frames_draw_the_recorded_section_tip(recorded):
-    text = """
-connections = ["force.r -> plant.F11"]
-[run]
-stop_time = 0.4
-[units.plant]
-plant = "continuum_robot"
-[units.force]
-type = "step"
-parameters = { initial = 0.0, final = 6.0, time = 0.05 }
-"""
-    path = recorded("continuum", text)
+    path = recorded("continuum", CONTINUUM)
     anim = animator(path)
     for t in (0.2, 0.4):
         anim.draw(t)

@@ -17,6 +17,7 @@ from cosim.recording.reader import read
 from cosim.recording.scene import SceneSource, SceneSpec
 from cosim.recording.writer import Recorder
 from recordings import CHANNELS, METADATA, STEP, STEP_NS, bus_rows
+from scene_runs import CONTINUUM, FLEXIBLE_LINK, row_at
 
 ARM = {"parts": [{"name": "link", "kind": "polyline", "points": 3, "undeflected": "rest",
                   "description": "link"},
@@ -105,33 +106,6 @@ def _scenario(tmp_path, text):
     return path
 
 
-FLEXIBLE_LINK = """
-connections = ["volts.r -> plant.V"]
-[run]
-stop_time = 0.3
-[units.plant]
-plant = "flexible_link"
-[units.volts]
-type = "step"
-parameters = { initial = 0.0, final = 2.0, time = 0.02 }
-"""
-CONTINUUM = """
-connections = ["force.r -> plant.F11"]
-[run]
-stop_time = 0.4
-[units.plant]
-plant = "continuum_robot"
-[units.force]
-type = "step"
-parameters = { initial = 0.0, final = 6.0, time = 0.05 }
-"""
-
-
-def _at(frames, t):
-    df = frames["plant"]
-    return df.iloc[int(np.argmin(np.abs(df.index.to_numpy() - t)))]
-
-
 def test_flexible_link_scene_draws_the_recorded_tip(plant_fmus, tmp_path):
     plant_fmus("flexible_link")
     out = tmp_path / "fl.mcap"
@@ -147,14 +121,14 @@ def test_flexible_link_scene_draws_the_recorded_tip(plant_fmus, tmp_path):
     assert [e.id for e in scene[0][2].entities] == [
         "plant/hub", "plant/beam_undeflected", "plant/beam"]
     for t, _, update in scene[3::4]:
-        row = _at(frames, t / 1e9)
+        row = row_at(frames["plant"], t / 1e9)
         theta, c, s = row["theta"], np.cos(row["theta"]), np.sin(row["theta"])
         tip = _points(update, "plant/beam")[-1]
         assert tip[2] == 0.0
         np.testing.assert_allclose(np.array([[c, s], [-s, c]]) @ tip[:2],
                                    [0.7, row["tip_deflection"]], rtol=1e-12, atol=1e-15)
         assert abs(theta) > 0 or t == 0
-    assert abs(_at(frames, 0.3)["tip_deflection"]) > 1e-4  # the beam did bend
+    assert abs(row_at(frames["plant"], 0.3)["tip_deflection"]) > 1e-4  # the beam did bend
 
 
 def test_continuum_scene_draws_the_recorded_section_tips(plant_fmus, tmp_path):
@@ -165,13 +139,13 @@ def test_continuum_scene_draws_the_recorded_section_tips(plant_fmus, tmp_path):
     scene, frames = _scene_messages(out), read(out)
     assert [t for t, _, _ in scene] == [k * 2_000_000 for k in range(0, 201, 20)]  # 25 Hz
     for t, _, update in scene[2:]:
-        row = _at(frames, t / 1e9)
+        row = row_at(frames["plant"], t / 1e9)
         backbone = _points(update, "plant/backbone")
         for i in range(3):  # drawn x = n1, y = -n3
             np.testing.assert_allclose(backbone[i + 1, :2],
                                        [row[f"tip{i + 1}_x"], -row[f"tip{i + 1}_z"]],
                                        rtol=1e-12, atol=1e-15)
-    assert abs(_at(frames, 0.4)["tip3_x"]) > 1e-3  # the arm did bend
+    assert abs(row_at(frames["plant"], 0.4)["tip3_x"]) > 1e-3  # the arm did bend
 
 
 def test_scene_from_geometry_outputs_equals_the_scene_from_the_states(flexible_joint_fmu,
@@ -203,7 +177,7 @@ parameters = {{ amplitude = 20.0, omega = 15.0 }}
     for (t, _, ua), (_, _, ub) in zip(a, b):
         link = _points(ua, "plant/link")
         np.testing.assert_allclose(link, _points(ub, "plant/link"), rtol=0, atol=1e-15)
-        row = _at({"plant": frames}, t / 1e9)
+        row = row_at(frames, t / 1e9)
         assert tuple(link[1, :2]) == (row["geometry.link.x1"], row["geometry.link.y1"])
         np.testing.assert_allclose(link[1, :2], [np.sin(row["q"]), -np.cos(row["q"])],
                                    atol=1e-15)
