@@ -74,10 +74,11 @@ def test_scaled_deviations_succeed_exactly_inside_the_stability_region(experimen
     assert sum(expected) == 3 + 5  # b = 2, 4, 4.4 for k = 100; b < 10 for k = 50
     unstable = runs[~runs["success"]]
     assert set(unstable["status"]) <= {"diverged", "completed"}
-    # b = 16, k = 100: |z| = 1.79 per step overflows within 3 s; inf/NaN signals are caught
+    # b = 16, k = 100: |z| = 1.79 per step overflows within 3 s: the compiled integrator's
+    # state update stops being finite (the FMU runtime's error), which is a divergence
     diverged = runs[runs["status"] == "diverged"]
     assert list(zip(diverged["variant"], diverged["integ.ki"])) == [("fast", 16.0)]
-    assert "is not finite from t =" in diverged["reason"].iloc[0]
+    assert "not finite" in diverged["reason"].iloc[0]
     s = result.summary.set_index(["variant", "scale"])
     assert s.loc[("fast", 1.1), "success_fraction"] == 1.0
     assert s.loc[("fast", 1.4), "success_fraction"] == 0.0

@@ -16,7 +16,7 @@ from cosim.analysis.sweep import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 PID = ROOT / "examples" / "flexible_joint_pid.toml"
-DASK = Path(sys.executable).with_name("dask")
+DASK = [sys.executable, "-m", "dask"]  # the `dask` command of this interpreter
 GRID = {"pid.kp": [200.0, 300.0, 400.0, 500.0], "plant.delta.K": [0.0, 5.0, 10.0]}
 QUANTITIES = ["rms_e=rms(reference.r - plant.q, after=2)", "peak_u=max_abs(pid.u)"]
 
@@ -33,12 +33,12 @@ def cluster():
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    procs = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port",
+    procs = [subprocess.Popen([*DASK, "scheduler", "--host", "127.0.0.1", "--port",
                                str(port), "--no-dashboard"], **quiet)]
     try:
         for i in range(2):
             procs.append(subprocess.Popen(
-                [str(DASK), "worker", address, "--nthreads", "1", "--no-nanny",
+                [*DASK, "worker", address, "--nthreads", "1", "--no-nanny",
                  "--no-dashboard", "--name", f"w{i}", "--host", "127.0.0.1"], **quiet))
         yield address, procs[1:]
     finally:

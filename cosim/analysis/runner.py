@@ -27,6 +27,10 @@ import time
 
 import numpy as np
 
+#: The phrase of the FMU runtime's errors for a state, derivative or input that is not finite
+#: (fmu_src/runtime): such a run diverged, like one whose recorded signals are not finite.
+DIVERGENCE = "not finite"
+
 #: Row columns every run has, besides its labels, parameters and quantities.
 STATUS_COLUMNS = ("status", "reason", "seed", "wall_time", "mcap", "worker")
 
@@ -99,8 +103,9 @@ class BusTap:
         self.rows = np.full((n_samples, len(system.bus) if names else 0), np.nan)
         self.step, self.steps = 0.0, 0
 
-    def sink(self, channels, step: float) -> "BusTap":
-        """The sink of one run (cosim.recording.sink): this tap, emptied."""
+    def sink(self, channels, step: float, scene=None) -> "BusTap":
+        """The sink of one run (cosim.recording.sink): this tap, emptied; it keeps bus rows
+        only, so the run's ``scene`` is not drawn for it."""
         self.step, self.steps, self._rows = step, 0, iter(self.rows)
         return self
 
@@ -237,7 +242,8 @@ def _run(spec: RunSpec, blobs: dict, checked_out: list) -> tuple[str, str, dict]
     try:  # the FMU units stay open for the worker's next run
         result = run(scenario, system=system, stop_time=stop, seed=spec.seed, live=tap,
                      output=spec.output, record=True if spec.output else False,
-                     layout=spec.output is not None, metadata=meta, close_units=False)
+                     layout=spec.output is not None, metadata=meta, close_units=False,
+                     scene_rate=None if spec.output else 0)  # no file: no scene to draw
     except BaseException:
         for unit in units:
             unit.close()
@@ -248,6 +254,8 @@ def _run(spec: RunSpec, blobs: dict, checked_out: list) -> tuple[str, str, dict]
     if result.status == "interrupted":
         raise KeyboardInterrupt(result.reason)
     values = {name: math.nan for name in quantities}
+    if result.status == "error" and DIVERGENCE in result.reason:
+        return "diverged", result.reason, values  # a compiled unit's state or input blew up
     if result.status != "completed":
         return result.status, result.reason, values
     table = tap.table()

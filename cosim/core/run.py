@@ -82,7 +82,7 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         progress: bool = False, record: bool | list[str] = True, seed: int | None = None,
         realtime: float | None = None, live=None, layout: bool = True,
         system: System | None = None, metadata: dict | None = None,
-        close_units: bool = True) -> RunResult:
+        close_units: bool = True, scene_rate: float | None = None) -> RunResult:
     """Run a scenario (file or parsed) or a System; arguments override the scenario's settings.
 
     ``record``: True (the scenario's ``[run] record``, default everything), a list of
@@ -93,6 +93,7 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
     System of the scenario already built (a sweep reuses its loaded units). ``metadata``: extra
     MCAP metadata records {name: {key: value}} (a sweep's run index and parameters).
     ``close_units``: False leaves the System's units open (cosim.core.master.run_system).
+    ``scene_rate`` [Hz] overrides ``[run] scene_rate`` (the ``/scene`` topic; 0: none).
     Returns a RunResult (``.status``, ``.reason``, ``.read()``, ``.metrics()``); the MCAP file
     is complete whatever the status. The file is written as ``OUT.partial`` and renamed to
     ``OUT`` when the run ends (cosim.recording.output), so an earlier ``OUT`` is replaced only
@@ -113,17 +114,21 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         dt = step if step is not None else (scenario.step if scenario else DEFAULT_STEP)
         schema.step_count(stop, dt)  # bad settings fail before any file is claimed
         selectors = record if isinstance(record, list) else scenario.record if scenario else None
+        if scene_rate is None:
+            scene_rate = scenario.scene_rate if scenario else schema.SCENE_RATE.default
+        scene_rate = schema.SCENE_RATE.check(scene_rate)
         out = None if record is False else Path(output) if output is not None else scenario.output
         if out is None:
             return run_system(system, stop, None, dt, None, progress, selectors, realtime, live,
-                              close_units)
+                              close_units, scene_rate)
         settings = {"stop_time": stop, "step": dt, "output": str(out), "record": selectors,
                     "seed": seed if seed is not None else scenario.seed if scenario else None,
-                    "realtime": realtime}
+                    "realtime": realtime, "scene_rate": scene_rate}
         reads = files_read(system)
         if scenario is not None:
             reads[Path(scenario.path)] = "the scenario"
-        companions = {layout_path(out): _layout(system, selectors)} if layout else {}
+        companions = ({layout_path(out): _layout(system, selectors, scene_rate)} if layout
+                      else {})
         target = Output(out, reads, companions)
     except BaseException:
         for u in system.units:
@@ -131,13 +136,16 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         raise
     meta = {**run_metadata(system, scenario, settings), **(metadata or {})}
     return run_system(system, stop, target, dt, meta, progress, selectors, realtime, live,
-                      close_units)
+                      close_units, scene_rate)
 
 
-def _layout(system: System, selectors: list[str] | None) -> str:
-    """The Foxglove layout JSON of a run of ``system`` recording ``selectors``."""
+def _layout(system: System, selectors: list[str] | None, scene_rate: float) -> str:
+    """The Foxglove layout JSON of a run of ``system`` recording ``selectors`` (with a 3D
+    panel of the scene when ``scene_rate`` draws one)."""
     from cosim.analysis.tracking import signals
     from cosim.recording.channels import channel_specs
     from cosim.recording.layout import build_layout
+    from cosim.recording.scene import scene_units
     return build_layout(channel_specs(system, selectors), signals(system),
-                        {u.name for u in system.units if u.role == "reference"}).to_json()
+                        {u.name for u in system.units if u.role == "reference"},
+                        scene_units(system) if scene_rate else None).to_json()

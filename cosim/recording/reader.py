@@ -1,5 +1,8 @@
 """Reading recordings back: MCAP → numpy arrays, pandas DataFrames, metadata.
 
+The units' topics only: a channel whose schema is not one of flexcosim's (the ``/scene``
+topic, read by cosim.recording.scene_reader) is left out.
+
 :func:`read`, :func:`read_arrays`, :func:`read_metadata` walk the records in file order
 (cosim.recording.scan), which needs no summary (a file cut short reads up to its last complete
 chunk) and costs no more than an indexed read, since every chunk is read anyway. Messages of the
@@ -54,11 +57,12 @@ def read_arrays(path: str | PathLike,
 def read_metadata(path: str | PathLike,
                   damage: list[Damage] | None = None) -> dict[str, dict[str, str]]:
     """Metadata records: name -> {key: value}, including "stop" when the run was closed."""
-    return {m.name: m.metadata for m in _checked(path, scan(path, messages=False),
-                                                 damage).metadata}
+    return {m.name: m.metadata
+            for m in checked_scan(path, scan(path, messages=False), damage).metadata}
 
 
-def _checked(path, found: Scan, damage: list[Damage] | None) -> Scan:
+def checked_scan(path, found: Scan, damage: list[Damage] | None) -> Scan:
+    """``found`` with its damage raised (DamagedFileError) or, given ``damage``, listed there."""
     if damage is not None:
         damage.extend(found.damage)
     elif found.damage:
@@ -70,10 +74,12 @@ def _read(
     path: str | PathLike, damage: list[Damage] | None
 ) -> dict[str, tuple[np.ndarray, np.ndarray, tuple[str, ...], np.ndarray]]:
     """Unit -> (t (m,) float64 s, k (m,) int64, ports, values (m, len(ports)) float64), by time."""
-    found = _checked(path, scan(path, messages=True), damage)
+    found = checked_scan(path, scan(path, messages=True), damage)
     out = {}
     for channel_id, channel in found.channels.items():
         schema = found.schemas.get(channel.schema_id)
+        if schema is not None and not schema.name.startswith(protobuf_schema.PACKAGE + "."):
+            continue  # not a unit's topic: the scene (cosim.recording.scene_reader)
         if (
             channel.message_encoding != "protobuf"
             or schema is None

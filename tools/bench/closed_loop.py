@@ -1,6 +1,7 @@
-"""Closed loop vs fmpy: examples/flexible_joint_pid.toml, 400 s at 2 ms, full MCAP recording,
-against fmpy's simulate_fmu of the same plant FMU alone (no controller, output_interval 2 ms),
-in the same process run. Prints µs per step of each and the ratio closed-loop / fmpy.
+"""Closed loop vs fmpy: examples/flexible_joint_pid.toml, 400 s at 2 ms, full MCAP recording
+(with the /scene topic at its default 50 Hz, and without it: scene_rate 0), against fmpy's
+simulate_fmu of the same plant FMU alone (no controller, output_interval 2 ms), in the same
+process run. Prints µs per step of each and the ratios closed-loop / fmpy, scene on / off.
 
 Then the same loop with the Python PID and sine reference of before the symbolic form
 (tools/bench/legacy_units.py, from git history) in place of the compiled ones, with and without
@@ -92,6 +93,8 @@ def main() -> None:
         out = Path(tmp) / "run.mcap"
         best = _best({
             "run": lambda: cosim.run(scenario, stop_time=args.stop_time, output=out),
+            "run_plain": lambda: cosim.run(scenario, stop_time=args.stop_time, output=out,
+                                           scene_rate=0),
             "run_bare": lambda: cosim.run(scenario, stop_time=args.stop_time, record=False),
             "fmpy": lambda: simulate_fmu(str(fmu), stop_time=args.stop_time,
                                          output_interval=STEP),
@@ -104,7 +107,7 @@ def main() -> None:
             "p_alone": lambda: _units_alone(pid_p, ref_p, steps),
         }, args.repeat)
         size = out.stat().st_size
-    a, c, b = best["run"], best["run_bare"], best["fmpy"]
+    a, c, b, d = best["run"], best["run_bare"], best["fmpy"], best["run_plain"]
     c_rec, p_rec, c_bare, p_bare = best["c_rec"], best["p_rec"], best["c_bare"], best["p_bare"]
     alone_c, alone_p = best["c_alone"], best["p_alone"]
 
@@ -112,10 +115,13 @@ def main() -> None:
         return f"{seconds:.2f} s = {1e6 * seconds / steps:.2f} us/step"
     print(f"{steps} steps of {STEP * 1e3:g} ms ({args.stop_time:g} s), best of {args.repeat}")
     print(f"closed loop (plant FMU + PID + sine + MCAP, {size / 1e6:.1f} MB): {us(a)}")
+    print(f"closed loop, MCAP without the scene (scene_rate 0):     {us(d)}")
     print(f"closed loop without recording:                         {us(c)} (recording: "
           f"{100 * (a - c) / a:.0f} % of the step)")
     print(f"fmpy simulate_fmu (plant FMU alone):                   {us(b)}")
     print(f"ratio closed-loop / fmpy: {a / b:.3f}  (target <= 1.0)")
+    print(f"ratio scene on / off: {a / d:.3f}; the scene's share of the recorded step: "
+          f"{100 * (a - d) / max(a - c, 1e-12):.0f} % of the recording")
     print("compiled PID + sine (symbolic units) vs the Python units of before:")
     print(f"  loop with recording:    compiled {us(c_rec)}, Python {us(p_rec)}, "
           f"ratio compiled / Python {c_rec / p_rec:.3f}")
