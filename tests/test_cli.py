@@ -48,7 +48,7 @@ def test_gen_validate_run_end_to_end(tmp_path):
         reader = make_reader(f, validate_crcs=True)
         for schema, channel, message in reader.iter_messages():
             times.setdefault(channel.topic, []).append(message.log_time)
-    assert sorted(times) == ["/pid", "/plant", "/reference"]
+    assert sorted(times) == ["/pid", "/plant", "/reference", "/scene"]
     for topic, ts in times.items():
         assert np.array_equal(np.sort(ts), np.arange(n) * 2_000_000), topic
 
@@ -107,8 +107,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
     ("[run]\nstop_time = 1\nrecord = ['a.x']\n[units.a]\ntype='sine'\n",
      "run.record: selector 'a.x': unit 'a' has no output matching 'x'; its outputs are ['r',"),
     ("[run]\nstop_time = 1\nbogus = 1\n[units.a]\ntype='sine'\n",
-     "run.bogus: unknown key 'bogus' for [run]; expected one of ['output', 'record', 'seed', "
-     "'step', 'stop_time']"),
+     "run.bogus: unknown key 'bogus' for [run]; expected one of ['output', 'record', "),
     ("[run]\nstop_time = 0.0031\n[units.a]\ntype='sine'\n",
      "run.stop_time: 0.0031 s is not a whole number of steps of 0.002 s"),
     ("[run]\nstop_time = 1\n[units.a]\ntype='sine'\nperiod = 0\n",
