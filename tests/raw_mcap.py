@@ -20,11 +20,14 @@ def _leaves(message, prefix: str = "") -> dict[str, float]:
     return out
 
 
-def topics(path) -> dict[str, dict[str, np.ndarray]]:
-    """{topic: {"log_time": (n,) int64 ns, "sequence": (n,) int64, port: (n,) float64}}."""
+def topics(path, skip: tuple[str, ...] = ("/scene",)) -> dict[str, dict[str, np.ndarray]]:
+    """{topic: {"log_time": (n,) int64 ns, "sequence": (n,) int64, port: (n,) float64}} of
+    the signal topics (``skip``: topics left out, by default the drawing of the robot)."""
     classes, rows = {}, {}
     with open(path, "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
+            if channel.topic in skip:
+                continue
             if schema.id not in classes:
                 pool = descriptor_pool.DescriptorPool()
                 for file in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:

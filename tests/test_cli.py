@@ -49,8 +49,9 @@ def test_gen_validate_run_end_to_end(tmp_path):
         for schema, channel, message in reader.iter_messages():
             times.setdefault(channel.topic, []).append(message.log_time)
     assert sorted(times) == ["/pid", "/plant", "/reference", "/scene"]
-    for topic, ts in times.items():
-        assert np.array_equal(np.sort(ts), np.arange(n) * 2_000_000), topic
+    for topic, ts in times.items():  # the scene at its default 50 Hz: every 10th step
+        every = 10 if topic == "/scene" else 1
+        assert np.array_equal(np.sort(ts), np.arange(0, n, every) * 2_000_000), topic
 
     from cosim.recording.reader import read
     frames = read(mcap_path)

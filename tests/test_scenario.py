@@ -121,6 +121,18 @@ def test_fmi_version_key(tmp_path):
                                rtol=1e-12, atol=1e-14)
 
 
+def _panels(node):
+    """Every panel of a Foxglove layout's content tree (tabs, splits, stacks)."""
+    if isinstance(node, dict):
+        if "panelType" in node:
+            yield node
+        for value in node.values():
+            yield from _panels(value)
+    elif isinstance(node, list):
+        for value in node:
+            yield from _panels(value)
+
+
 def test_metadata_layout_and_metrics(tmp_path):
     path = _write(tmp_path, CLOSED.format(run="", plant=""))
     result = cosim.run(path, output=tmp_path / "run.mcap")
@@ -139,9 +151,8 @@ def test_metadata_layout_and_metrics(tmp_path):
     assert json.loads(meta["run"]["stop_time"]) == 1.0
     # the Foxglove layout next to the file: one plot per output, the reference beside qm
     layout = json.loads((tmp_path / "run.layout.json").read_text())
-    panels = [item["panel"] for tab in layout["content"]["tabs"]
-              for item in tab["content"]["panels"]]
-    assert {p["panelType"] for p in panels} == {"Plot"}
+    panels = list(_panels(layout["content"]))
+    assert {p["panelType"] for p in panels} == {"Plot", "ThreeDee"}  # the 3D panel of the /scene drawing
     paths = [[s["value"] for s in p["config"]["paths"]] for p in panels]
     assert ["/plant.qm", "/reference.r"] in paths and ["/plant.q"] in paths
     assert ["/sat.u"] in paths and ["/pid.u"] in paths
