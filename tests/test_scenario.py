@@ -152,8 +152,10 @@ def test_metadata_layout_and_metrics(tmp_path):
     # the Foxglove layout next to the file: one plot per output, the reference beside qm
     layout = json.loads((tmp_path / "run.layout.json").read_text())
     panels = list(_panels(layout["content"]))
-    assert {p["panelType"] for p in panels} == {"Plot", "ThreeDee"}  # the 3D panel of the /scene drawing
-    paths = [[s["value"] for s in p["config"]["paths"]] for p in panels]
+    # the 3D panel draws /scene
+    assert {p["panelType"] for p in panels} == {"Plot", "ThreeDee"}
+    paths = [[s["value"] for s in p["config"]["paths"]] for p in panels
+             if p["panelType"] == "Plot"]
     assert ["/plant.qm", "/reference.r"] in paths and ["/plant.q"] in paths
     assert ["/sat.u"] in paths and ["/pid.u"] in paths
     # metrics of the run
