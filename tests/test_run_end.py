@@ -29,7 +29,7 @@ LONG = """
 connections = ["reference.r -> plant.u", "reference.r -> pid.setpoint",
                "plant.qm -> pid.measurement"]
 [run]
-stop_time = 2000.0
+stop_time = 20000.0
 [units.plant]
 fmu = "{fmu}"
 [units.reference]
@@ -131,7 +131,7 @@ def test_signal_mid_run_finalizes_the_file(tmp_path, flexible_joint_fmu, sig, na
     assert proc.returncode == 128 + sig, stdout + stderr
     assert f"interrupted: interrupted by {name}" in stdout and "Traceback" not in stderr
     n = check_complete(out, "interrupted", name)
-    assert 1000 < n < 1_000_001  # mid-way
+    assert 1000 < n < 10_000_001  # mid-way
     assert not Path(f"{out}.partial").exists() and no_temporary_folders(tmp_path)
     # the samples are those of an uninterrupted run of the same length
     again = cosim.run(scenario, stop_time=(n - 1) * DT, output=tmp_path / "again.mcap")
@@ -154,7 +154,7 @@ def test_keyboard_interrupt_of_a_unit_is_no_signal(tmp_path):
 
 def test_write_error_is_one_line_naming_the_file(tmp_path, flexible_joint_fmu):
     scenario = tmp_path / "long.toml"
-    scenario.write_text(LONG.format(fmu=flexible_joint_fmu).replace("2000.0", "400.0"))
+    scenario.write_text(LONG.format(fmu=flexible_joint_fmu).replace("20000.0", "400.0"))
     out = tmp_path / "big.mcap"
     limit = 512 * 1024  # bytes: the file-size limit (ulimit -f 512)
     proc = flexcosim(["run", scenario, "-o", out, "-q"], tmp_path, preexec_fn=lambda:

@@ -64,7 +64,7 @@ def _interrupt(tmp_path: Path, scenario: Path, i: int) -> int:
 def test_random_signals_never_duplicate_or_drop_a_step(tmp_path, flexible_joint_fmu):
     scenario = tmp_path / "long.toml"
     scenario.write_text(LONG.format(fmu=flexible_joint_fmu).replace(
-        "stop_time = 2000.0", 'stop_time = 2000.0\nrecord = ["plant.q", "pid"]'))
+        "stop_time = 20000.0", 'stop_time = 20000.0\nrecord = ["plant.q", "pid"]'))
     with ThreadPoolExecutor(PARALLEL) as pool:
         steps = list(pool.map(lambda i: _interrupt(tmp_path, scenario, i), range(RUNS)))
     # the signals landed all over the run: at its start and after many chunks

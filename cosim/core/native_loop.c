@@ -97,16 +97,17 @@ static void on_signal(int sig, siginfo_t *info, void *context) {
 }
 
 /* install != 0: SIGINT and SIGTERM go through on_signal (then to their handlers of now);
- * 0: those handlers come back. Returns 0, or -1 if sigaction failed. */
+ * 0: those handlers come back. Either forgets a signal received before. Returns 0, or -1 if
+ * sigaction failed. */
 int fcs_loop_signals(int install) {
     static const int signals[2] = {SIGINT, SIGTERM};
     int i;
+    received = 0;
     if (!install) {
         for (i = 0; i < 2; i++)
             if (sigaction(signals[i], &previous[i], NULL) != 0) return -1;
         return 0;
     }
-    received = 0;
     for (i = 0; i < 2; i++) {
         struct sigaction action;
         if (sigaction(signals[i], NULL, &previous[i]) != 0) return -1;
