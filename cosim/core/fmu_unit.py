@@ -54,8 +54,7 @@ _LOG_KEYS = itertools.count(1)
 def _fmi2_log(env, instance, status, category, message) -> None:
     unit = _FMI2_UNITS.get(env or 0)
     if unit is not None:
-        unit.log.append((_STATUS.get(status, str(status)), category.decode(errors="replace"),
-                         message.decode(errors="replace")))
+        unit._on_log(env, status, category, message)
 
 
 _FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_log)
@@ -102,9 +101,14 @@ class FmuUnit(Unit):
 
     ``parameters``: {name: value} set before initialization (start values override).
     ``log`` keeps the last FMU log messages (status, category, text) for error reports.
+    ``advisories`` keeps the FMU's advisory messages since the last reset (category
+    logStatusWarning: a range warning, a near-singular decoupling matrix, a solver step that
+    does not resolve the dynamics; status OK unless the FMU's ``strict`` parameter is 1), the
+    first ``ADVISORY_LIMIT`` of them; the run's stop record carries them.
     """
 
     role = "plant"
+    ADVISORY_LIMIT = 100
 
     def __init__(self, name: str, path: str | Path, parameters: dict[str, float] | None = None):
         super().__init__(name)
@@ -140,6 +144,7 @@ class FmuUnit(Unit):
         self._c_t = c_double()  # the communication point, passed to doStep without allocating
         self.bind_outputs(y)
         self.log: deque[tuple[str, str, str]] = deque(maxlen=20)
+        self.advisories: list[str] = []
         self._unzipdir: str | None = None  # the extracted FMU, from the first reset to close
         self._fmu: FMU2Slave | FMU3Slave | None = None
 
@@ -165,6 +170,7 @@ class FmuUnit(Unit):
         the instance (fmi2Reset/fmi3Reset: start values again) or, should that fail,
         instantiate it anew from the extracted folder. On failure the unit is closed (no
         instance, no folder left) and the error raised."""
+        self.advisories.clear()
         try:
             if self._fmu is not None:
                 try:
@@ -193,7 +199,7 @@ class FmuUnit(Unit):
         finally:
             os.chdir(cwd)
         if fmi3:
-            self._call("instantiate", lambda: self._fmu.instantiate(logMessage=self._log3))
+            self._call("instantiate", lambda: self._fmu.instantiate(logMessage=self._on_log))
         else:
             self._cb = self._callbacks()
             self._call("instantiate", lambda: self._fmu.instantiate(callbacks=self._cb))
@@ -238,9 +244,12 @@ class FmuUnit(Unit):
         return FmuError(f"unit {self.name!r} ({self.path}): cannot load the FMU's shared "
                         f"library {library}: {text}")
 
-    def _log3(self, env, status, category, message):
-        self.log.append((_STATUS.get(status, str(status)), category.decode(errors="replace"),
-                         message.decode(errors="replace")))
+    def _on_log(self, env, status, category, message):
+        entry = (_STATUS.get(status, str(status)), category.decode(errors="replace"),
+                 message.decode(errors="replace"))
+        self.log.append(entry)
+        if entry[1] == "logStatusWarning" and len(self.advisories) < self.ADVISORY_LIMIT:
+            self.advisories.append(entry[2])
 
     def _free_instance(self) -> None:
         if self._fmu is not None:

@@ -24,6 +24,7 @@ the loop reads after each step, so a signal can never cut a step or the file's b
 
 from __future__ import annotations
 
+import json
 import signal
 import sys
 import threading
@@ -177,7 +178,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
         wall = _time.perf_counter() - started
         try:
             sink.close(status, reason, {"wall_time_s": f"{wall:.3f}", "loop": path,
-                                        "loop_reason": path_reason})
+                                        "loop_reason": path_reason, **_advisories(system)})
         except BaseException as exc:  # the file writer failed at its end
             if exc is not error:
                 status, reason, error = "error", _describe_error(exc, system), exc
@@ -212,6 +213,13 @@ def _loop_path(system: System, loop: str) -> tuple[str, str]:
     except LoopError as exc:
         return "Python", str(exc)
     return "C", "every unit is compiled"
+
+
+def _advisories(system: System) -> dict[str, str]:
+    """{"advisories": JSON {unit: [message, ...]}} of the units that logged advisories (FMU
+    range warnings, solver-resolution warnings: cosim.core.fmu_unit.FmuUnit.advisories)."""
+    notes = {u.name: u.advisories for u in system.units if getattr(u, "advisories", None)}
+    return {"advisories": json.dumps(notes)} if notes else {}
 
 
 def _close_units(system: System) -> list[str]:

@@ -20,7 +20,9 @@ from fmu_src.model.lagrange import PlantModel
 from fmu_src.model.si_units import BASE_UNITS
 
 GENERATION_TOOL = "flexcosim"
-LOG_CATEGORIES = (("logStatusWarning", "warnings: physical range exceeded"),
+LOG_CATEGORIES = (("logStatusWarning", "advisories: a range warning, a near-singular decoupling "
+                                      "matrix, a solver step that does not resolve the dynamics "
+                                      "(status OK, or Warning with strict = 1)"),
                   ("logStatusError", "errors: invalid calls, inputs, parameters, states"))
 
 
@@ -70,12 +72,12 @@ def _attributes(vr: int, var: codegen.Variable) -> tuple[dict[str, str], dict[st
         typed["start"] = _num(var.start)
     if var.unit:
         typed["unit"] = var.unit
-    if var.positive:
-        typed["min"] = "0"
-    if not math.isinf(var.lower):
-        typed["min"] = _num(var.lower)
-    if not math.isinf(var.upper):
-        typed["max"] = _num(var.upper)
+    # inclusive, as FMI's min/max: an open "> 0" is the smallest positive normal double
+    # (fmu_src.model.ranges), which the FMU checks as written
+    if not math.isinf(var.range.min):
+        typed["min"] = _num(var.range.min)
+    if not math.isinf(var.range.max):
+        typed["max"] = _num(var.range.max)
     return attrs, typed
 
 
@@ -103,6 +105,20 @@ def _unit_definitions(variables: list[codegen.Variable], plant: str) -> ET.Eleme
     return defs
 
 
+#: What the runtime's doStep does (fcs_do_step, docs/solvers.md), per FMI version: it takes any
+#: communication step h > 0, in ceil(h / solver.step) equal sub-steps with the inputs held, so
+#: the importer may vary h and there is no fixed internal step (fixedInternalStepSize is not
+#: declared: the sub-step follows h and the parameter solver.step); inputs are not interpolated
+#: and no output derivatives are given; a step never returns early and there is no event mode.
+CO_SIMULATION = {
+    2: {"canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false"},
+    3: {"canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
+        "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false"},
+}
+
+
 def _interfaces(fmi_version: int, identifier: str, source_files: list[str]) -> list[ET.Element]:
     """<ModelExchange> and <CoSimulation>: one binary, both interfaces."""
     if fmi_version == 2:
@@ -110,9 +126,7 @@ def _interfaces(fmi_version: int, identifier: str, source_files: list[str]) -> l
                   "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
                   "canSerializeFMUstate": "true", "providesDirectionalDerivative": "true"}
         me = ET.Element("ModelExchange", {**common, "completedIntegratorStepNotNeeded": "false"})
-        cs = ET.Element("CoSimulation", {**common,
-                                         "canHandleVariableCommunicationStepSize": "true",
-                                         "canInterpolateInputs": "false"})
+        cs = ET.Element("CoSimulation", {**common, **CO_SIMULATION[2]})
         for element in (me, cs):
             files = ET.SubElement(element, "SourceFiles")
             for name in source_files:
@@ -122,9 +136,7 @@ def _interfaces(fmi_version: int, identifier: str, source_files: list[str]) -> l
               "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
               "providesDirectionalDerivatives": "true", "providesAdjointDerivatives": "true"}
     return [ET.Element("ModelExchange", {**common, "needsCompletedIntegratorStep": "true"}),
-            ET.Element("CoSimulation", {**common,
-                                        "canHandleVariableCommunicationStepSize": "true",
-                                        "hasEventMode": "false"})]
+            ET.Element("CoSimulation", {**common, **CO_SIMULATION[3]})]
 
 
 def _variables_fmi2(variables, layout: _Layout) -> ET.Element:
