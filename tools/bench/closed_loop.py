@@ -1,12 +1,17 @@
-"""Closed loop vs fmpy: examples/flexible_joint_pid.toml, 400 s at 2 ms, full MCAP recording,
-against fmpy's simulate_fmu of the same plant FMU alone (no controller, output_interval 2 ms),
-in the same process run. Prints µs per step of each and the ratio closed-loop / fmpy.
+"""Closed loop vs fmpy: examples/flexible_joint_pid.toml, 400 s at 2 ms (the compiled loop: plant
+FMU, symbolic PID and sine stepped in C), against fmpy's simulate_fmu of the same plant FMU alone
+(no controller, output_interval 2 ms), all measured in the same run, best of --repeat, the runs
+interleaved. Prints s and µs per step of each and the speed-ups fmpy / closed loop:
 
-Then the same loop with the Python PID and sine reference of before the symbolic form
-(tools/bench/legacy_units.py, from git history) in place of the compiled ones, with and without
-recording (both by cosim.core.master.run_system on systems built beforehand), and the two units
-alone (output + advance per step, no master): µs per step and the ratio compiled / Python,
-measured in the same run.
+* with full MCAP recording (target >= 5x) and with recording off (target >= 10x), both through
+  cosim.run (units built, reset and closed inside the timing) — and the same with
+  ``loop = "python"`` (the Python-stepped master on the same compiled units);
+* whole processes: ``flexcosim run SCENARIO --stop-time T -o F.mcap -q`` against
+  ``fmpy simulate PLANT.fmu --stop-time T --output-interval 0.002 --output-file F.csv``
+  (interpreter start, imports, FMU loading, writing the results included);
+* the PID and sine reference of before the symbolic form (tools/bench/legacy_units.py, from git
+  history) in place of the compiled ones, with and without recording (run_system on systems
+  built beforehand), and the two units alone (output + advance per step, no master).
 
     .venv/bin/python tools/bench/closed_loop.py [--stop-time 400] [--repeat 3]
 """
@@ -14,6 +19,8 @@ measured in the same run.
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -77,52 +84,71 @@ def _units_alone(pid, ref, steps: int) -> float:
     return time.perf_counter() - t0
 
 
+def _process(args: list) -> None:
+    subprocess.run([sys.executable, *map(str, args)], check=True, stdout=subprocess.DEVNULL)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=400.0)
     ap.add_argument("--repeat", type=int, default=3, help="best of N for each side")
     args = ap.parse_args()
     steps = int(round(args.stop_time / STEP))
+    stop = args.stop_time
     fmu = plant_fmu("flexible_joint")
     scenario = load_scenario(SCENARIO)
     compiled, python = scenario.build_system(), _python_system(scenario)
     pid_c, ref_c = (compiled.by_name[n] for n in ("pid", "reference"))
     pid_p, ref_p = (python.by_name[n] for n in ("pid", "reference"))
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "run.mcap"
+        out, csv = Path(tmp) / "run.mcap", Path(tmp) / "fmpy.csv"
         best = _best({
-            "run": lambda: cosim.run(scenario, stop_time=args.stop_time, output=out),
-            "run_bare": lambda: cosim.run(scenario, stop_time=args.stop_time, record=False),
-            "fmpy": lambda: simulate_fmu(str(fmu), stop_time=args.stop_time,
-                                         output_interval=STEP),
-            # both loops by run_system on systems built beforehand (construction untimed)
-            "c_rec": lambda: run_system(compiled, args.stop_time, out, STEP),
-            "p_rec": lambda: run_system(python, args.stop_time, out, STEP),
-            "c_bare": lambda: run_system(compiled, args.stop_time, None, STEP),
-            "p_bare": lambda: run_system(python, args.stop_time, None, STEP),
+            "run": lambda: cosim.run(scenario, stop_time=stop, output=out),
+            "run_bare": lambda: cosim.run(scenario, stop_time=stop, record=False),
+            "run_py": lambda: cosim.run(scenario, stop_time=stop, output=out, loop="python"),
+            "run_py_bare": lambda: cosim.run(scenario, stop_time=stop, record=False,
+                                             loop="python"),
+            "fmpy": lambda: simulate_fmu(str(fmu), stop_time=stop, output_interval=STEP),
+            "process": lambda: _process(["-m", "cosim.cli", "run", SCENARIO, "--stop-time",
+                                         stop, "-o", out, "-q"]),
+            "process_fmpy": lambda: _process([
+                "-c", "import sys; from fmpy.cli import main; sys.exit(main())", "simulate",
+                fmu, "--stop-time", stop, "--output-interval", STEP, "--output-file", csv]),
+            # both by run_system on systems built beforehand (construction untimed)
+            "c_rec": lambda: run_system(compiled, stop, out, STEP),
+            "p_rec": lambda: run_system(python, stop, out, STEP),
+            "c_bare": lambda: run_system(compiled, stop, None, STEP),
+            "p_bare": lambda: run_system(python, stop, None, STEP),
             "c_alone": lambda: _units_alone(pid_c, ref_c, steps),
             "p_alone": lambda: _units_alone(pid_p, ref_p, steps),
         }, args.repeat)
         size = out.stat().st_size
-    a, c, b = best["run"], best["run_bare"], best["fmpy"]
-    c_rec, p_rec, c_bare, p_bare = best["c_rec"], best["p_rec"], best["c_bare"], best["p_bare"]
-    alone_c, alone_p = best["c_alone"], best["p_alone"]
+    f = best["fmpy"]
 
     def us(seconds):
         return f"{seconds:.2f} s = {1e6 * seconds / steps:.2f} us/step"
-    print(f"{steps} steps of {STEP * 1e3:g} ms ({args.stop_time:g} s), best of {args.repeat}")
-    print(f"closed loop (plant FMU + PID + sine + MCAP, {size / 1e6:.1f} MB): {us(a)}")
-    print(f"closed loop without recording:                         {us(c)} (recording: "
-          f"{100 * (a - c) / a:.0f} % of the step)")
-    print(f"fmpy simulate_fmu (plant FMU alone):                   {us(b)}")
-    print(f"ratio closed-loop / fmpy: {a / b:.3f}  (target <= 1.0)")
-    print("compiled PID + sine (symbolic units) vs the Python units of before:")
-    print(f"  loop with recording:    compiled {us(c_rec)}, Python {us(p_rec)}, "
-          f"ratio compiled / Python {c_rec / p_rec:.3f}")
-    print(f"  loop without recording: compiled {us(c_bare)}, Python {us(p_bare)}, "
-          f"ratio compiled / Python {c_bare / p_bare:.3f}")
-    print(f"  the two units alone:    compiled {us(alone_c)}, Python {us(alone_p)}, "
-          f"ratio compiled / Python {alone_c / alone_p:.3f}")
+    print(f"{steps} steps of {STEP * 1e3:g} ms ({stop:g} s), best of {args.repeat}; "
+          f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    print(f"fmpy simulate_fmu (plant FMU alone):      {us(f)}")
+    for name, what, target in (("run", f"recording ({size / 1e6:.1f} MB MCAP)", 5),
+                               ("run_bare", "recording off", 10)):
+        print(f"closed loop in C, {what}: {us(best[name])}; fmpy / closed loop "
+              f"{f / best[name]:.2f}x (target >= {target}x)")
+    for name, c_name, what in (("run_py", "run", "recording"),
+                               ("run_py_bare", "run_bare", "recording off")):
+        print(f"closed loop in Python (loop = \"python\"), {what}: {us(best[name])}; "
+              f"fmpy / closed loop {f / best[name]:.2f}x; the C loop "
+              f"{best[name] / best[c_name]:.1f}x faster")
+    print(f"whole process: flexcosim run {best['process']:.2f} s, fmpy simulate "
+          f"{best['process_fmpy']:.2f} s; fmpy / flexcosim "
+          f"{best['process_fmpy'] / best['process']:.2f}x")
+    print("compiled PID + sine (symbolic units, loop in C) vs the Python units of before "
+          "(loop in Python):")
+    for what, c, p in (("loop with recording:   ", "c_rec", "p_rec"),
+                       ("loop without recording:", "c_bare", "p_bare"),
+                       ("the two units alone:   ", "c_alone", "p_alone")):
+        print(f"  {what} compiled {us(best[c])}, Python {us(best[p])}, "
+              f"ratio compiled / Python {best[c] / best[p]:.3f}")
 
 
 if __name__ == "__main__":
