@@ -400,7 +400,7 @@ def _jacobi_loop(system: System, sink: Sink, n_steps: int, dt: float, progress: 
     unit contract wants: output, then advance with the same inputs), every unit advances, and
     the next bus row is every unit's output at t + dt with its inputs of step k held. So a
     feedthrough unit passes its inputs on one step later, as in the fixed-step exchange of
-    fmpy's ``simulate_ssp`` and libcosim (docs/ssp.md).
+    fmpy's ``simulate_ssp`` and libcosim (docs/architecture.md, "Masters").
     """
     bus, gather = system.bus, system.gather
     wirings = [system.wiring[u.name] for u in system.order]

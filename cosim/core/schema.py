@@ -37,7 +37,8 @@ MASTER = Param("master", "str", MASTERS[0], "`\"ordered\"`: at each step the out
                "feedthrough units in topological order (no delay across feedthrough); "
                "`\"jacobi\"`: every unit gets the outputs read after the previous step and its "
                "outputs are read after its step (one step of delay across feedthrough), as "
-               "fmpy's `simulate_ssp` and libcosim (docs/ssp.md); every unit at period 1",
+               "fmpy's `simulate_ssp` and libcosim (docs/architecture.md, masters); every unit "
+               "at period 1",
                choices=MASTERS)
 #: How the master steps: in C when every unit is compiled, or in Python.
 LOOPS = ("auto", "python")

@@ -1,7 +1,9 @@
 """Closed loop vs fmpy: examples/flexible_joint_pid.toml, 400 s at 2 ms (the compiled loop: plant
 FMU, symbolic PID and sine stepped in C), against fmpy's simulate_fmu of the same plant FMU alone
 (no controller, output_interval 2 ms), all measured in the same run, best of --repeat, the runs
-interleaved. Prints s and µs per step of each and the speed-ups fmpy / closed loop:
+interleaved. Prints s and µs per step of each and the speed-ups fmpy / closed loop, by CPU time
+(the process's threads, the MCAP writer's included, and its children: what a run costs, whatever
+share of a loaded machine it gets) and by wall time:
 
 * with full MCAP recording (target >= 5x) and with recording off (target >= 10x), both through
   cosim.run (units built, reset and closed inside the timing) — and the same with
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -44,16 +47,26 @@ SCENARIO = ROOT / "examples" / "flexible_joint_pid.toml"
 STEP = DEFAULT_STEP
 
 
-def _best(runs: dict, repeat: int) -> dict:
-    """Best wall time [s] of each of ``runs`` (name → function), the runs interleaved so that
-    a slower phase of a shared machine hits all of them alike."""
-    times = {name: [] for name in runs}
+def _cpu() -> float:
+    """CPU seconds of this process (every thread: the MCAP writer's too) and of its waited-for
+    children: what a run costs, whatever share of a loaded machine it gets."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
+def _best(runs: dict, repeat: int) -> tuple[dict, dict]:
+    """Best wall time and best CPU time [s] of each of ``runs`` (name → function), the runs
+    interleaved so that a slower phase of a shared machine hits all of them alike."""
+    wall = {name: [] for name in runs}
+    cpu = {name: [] for name in runs}
     for _ in range(repeat):
         for name, fn in runs.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu()
             fn()
-            times[name].append(time.perf_counter() - t0)
-    return {name: min(ts) for name, ts in times.items()}
+            wall[name].append(time.perf_counter() - t0)
+            cpu[name].append(_cpu() - c0)
+    return ({name: min(ts) for name, ts in wall.items()},
+            {name: min(ts) for name, ts in cpu.items()})
 
 
 def _python_system(scenario) -> System:
@@ -102,7 +115,8 @@ def main() -> None:
     pid_p, ref_p = (python.by_name[n] for n in ("pid", "reference"))
     with tempfile.TemporaryDirectory() as tmp:
         out, csv = Path(tmp) / "run.mcap", Path(tmp) / "fmpy.csv"
-        best = _best({
+        load = os.getloadavg()[0]
+        walls, cpus = _best({
             "run": lambda: cosim.run(scenario, stop_time=stop, output=out),
             "run_bare": lambda: cosim.run(scenario, stop_time=stop, record=False),
             "run_py": lambda: cosim.run(scenario, stop_time=stop, output=out, loop="python"),
@@ -123,12 +137,19 @@ def main() -> None:
             "p_alone": lambda: _units_alone(pid_p, ref_p, steps),
         }, args.repeat)
         size = out.stat().st_size
+    print(f"{steps} steps of {STEP * 1e3:g} ms ({stop:g} s), best of {args.repeat}; load "
+          f"average {load:.1f} before, {os.getloadavg()[0]:.1f} after, on {os.cpu_count()} "
+          "CPUs")
+    for clock, best in (("CPU time (process + children)", cpus), ("wall time", walls)):
+        print(f"--- {clock}")
+        _report(best, steps, size)
+
+
+def _report(best: dict, steps: int, size: int) -> None:
     f = best["fmpy"]
 
     def us(seconds):
         return f"{seconds:.2f} s = {1e6 * seconds / steps:.2f} us/step"
-    print(f"{steps} steps of {STEP * 1e3:g} ms ({stop:g} s), best of {args.repeat}; "
-          f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"fmpy simulate_fmu (plant FMU alone):      {us(f)}")
     for name, what, target in (("run", f"recording ({size / 1e6:.1f} MB MCAP)", 5),
                                ("run_bare", "recording off", 10)):
