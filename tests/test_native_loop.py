@@ -231,3 +231,36 @@ def test_the_writer_s_flush_ends_a_block_of_a_slow_run(tmp_path):
     runner.join()
     assert 0 < seen < 1000
     assert done[0].loop == "C" and done[0].steps == 1501
+
+
+def test_a_signal_before_the_loop_starts_ends_both_loops_after_step_0(tmp_path):
+    """SIGINT while the units reset (the master's handler has it; the C loop's is not yet
+    installed): both loops make step 0 only and say "interrupted by SIGINT"."""
+    import os
+    import signal
+    from cosim.library.references import Sine
+
+    class SignallingSine(Sine):
+        """A sine whose reset sends SIGINT to this process once armed (still compiled: it
+        changes neither output nor advance)."""
+
+        armed = False
+
+        def reset(self, t0, dt):
+            super().reset(t0, dt)
+            if self.armed:
+                os.kill(os.getpid(), signal.SIGINT)
+
+    scenario = load_scenario(ROOT / "examples" / "flexible_joint_pid.toml")
+
+    def system():
+        units = [u for u in scenario.build_units() if u.name != "reference"]
+        reference = SignallingSine("reference", amplitude=1.0, omega=1.0)
+        reference.armed = True
+        return System(units + [reference], scenario.connections)
+    # not recorded: no writer's flush that would end the C loop's first block anyway
+    results = [run_system(system(), 1.0, None, DT, loop=loop) for loop in ("auto", "python")]
+    assert [r.loop for r in results] == ["C", "Python"]
+    for result in results:
+        assert (result.status, result.reason, result.steps) == (
+            "interrupted", "interrupted by SIGINT", 1)

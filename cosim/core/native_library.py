@@ -77,6 +77,8 @@ def library() -> ctypes.CDLL:
     lib.fcs_loop_run.restype = c_int
     lib.fcs_loop_signals.argtypes = (c_int,)
     lib.fcs_loop_signals.restype = c_int
+    lib.fcs_loop_pending.argtypes = (c_int,)
+    lib.fcs_loop_pending.restype = None
     return lib
 
 

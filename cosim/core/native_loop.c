@@ -18,7 +18,8 @@
  *
  * A block ends after the step that filled the sink's rows, after max_steps steps, after the
  * step at which the sink asked for its rows (*flush) or a signal came (SIGINT, SIGTERM: the
- * handler installed by fcs_loop_signals records it and calls the previous one), at the last
+ * handler installed by fcs_loop_signals records it and calls the previous one; one the master
+ * received before the loop is passed in by fcs_loop_pending), at the last
  * step, at a failed FMI call (status above fmi2Warning: the unit, the call and the step of the
  * time in the message are returned), and before a step at which a symbolic unit is not at its
  * own time (its Python side restarts it or reports the error). Realtime pacing: step k + 1
@@ -117,6 +118,12 @@ int fcs_loop_signals(int install) {
         if (sigaction(signals[i], &action, NULL) != 0) return -1;
     }
     return 0;
+}
+
+/* A signal the master received before the loop started (its own handler took it): the loop
+ * ends after the row of its first step, as the Python loops do. */
+void fcs_loop_pending(int sig) {
+    if (!received) received = sig;
 }
 
 static int set_inputs(const LoopUnit *u) {

@@ -68,6 +68,8 @@ def run_compiled(system: System, sink: Sink, n_steps: int, dt: float, stop: list
                    pace_period=dt / realtime if realtime else 0.0, pace_t0=math.nan)
     if signals and lib.fcs_loop_signals(1) != 0:
         signals = False  # sigaction refused: the signal ends the run after the block
+    if signals and stop[0]:  # received before the loop (units resetting, the library building)
+        lib.fcs_loop_pending(stop[0])
     try:
         while True:
             free = rows.free()

@@ -54,11 +54,14 @@ def export_ssp(system: System, step: float, stop_time: float, output: str | Path
     output = Path(output)
     ssd = _ssd(system, step, stop_time, name)
     tmp = output.with_name(output.name + ".partial")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr(SSD_NAME, ssd)
-        for unit in system.units:
-            zf.write(unit.path, _source(unit))
-    tmp.replace(output)
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr(SSD_NAME, ssd)
+            for unit in system.units:
+                zf.write(unit.path, _source(unit))
+        tmp.replace(output)
+    finally:
+        tmp.unlink(missing_ok=True)
     return output
 
 
