@@ -92,8 +92,8 @@ def _ssd(system: System, step: float, stop_time: float, name: str) -> str:
     connected = {c.target for c in system.expanded}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<ssd:SystemStructureDescription xmlns:ssd="{NS["ssd"]}" xmlns:ssc="{NS["ssc"]}" '
-             f'xmlns:ssv="{NS["ssv"]}" xmlns:osp="{NS["osp"]}" version="1.0" name={quoteattr(name)} '
-             'generationTool="flexcosim">',
+             f'xmlns:ssv="{NS["ssv"]}" xmlns:osp="{NS["osp"]}" version="1.0" '
+             f'name={quoteattr(name)} generationTool="flexcosim">',
              f"  <ssd:System name={quoteattr(name)}>", "    <ssd:Elements>"]
     for unit in system.units:
         lines += _component(system, unit, connected)
