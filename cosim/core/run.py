@@ -82,7 +82,8 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         progress: bool = False, record: bool | list[str] = True, seed: int | None = None,
         realtime: float | None = None, live=None, layout: bool = True,
         system: System | None = None, metadata: dict | None = None,
-        close_units: bool = True, scene_rate: float | None = None) -> RunResult:
+        close_units: bool = True, scene_rate: float | None = None,
+        master: str | None = None, loop: str | None = None) -> RunResult:
     """Run a scenario (file or parsed) or a System; arguments override the scenario's settings.
 
     ``record``: True (the scenario's ``[run] record``, default everything), a list of
@@ -94,6 +95,8 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
     MCAP metadata records {name: {key: value}} (a sweep's run index and parameters).
     ``close_units``: False leaves the System's units open (cosim.core.master.run_system).
     ``scene_rate`` [Hz] overrides ``[run] scene_rate`` (the ``/scene`` topic; 0: none).
+    ``master`` ("ordered", "jacobi") and ``loop`` ("auto", "python") override ``[run] master``
+    and ``[run] loop`` (cosim.core.schema).
     Returns a RunResult (``.status``, ``.reason``, ``.read()``, ``.metrics()``); the MCAP file
     is complete whatever the status. The file is written as ``OUT.partial`` and renamed to
     ``OUT`` when the run ends (cosim.recording.output), so an earlier ``OUT`` is replaced only
@@ -113,6 +116,10 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         stop = stop_time if stop_time is not None else scenario.stop_time
         dt = step if step is not None else (scenario.step if scenario else DEFAULT_STEP)
         schema.step_count(stop, dt)  # bad settings fail before any file is claimed
+        master = schema.MASTER.check(master if master is not None else
+                                     scenario.master if scenario else schema.MASTER.default)
+        loop = schema.LOOP.check(loop if loop is not None else
+                                 scenario.loop if scenario else schema.LOOP.default)
         selectors = record if isinstance(record, list) else scenario.record if scenario else None
         if scene_rate is None:
             scene_rate = scenario.scene_rate if scenario else schema.SCENE_RATE.default
@@ -120,10 +127,11 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         out = None if record is False else Path(output) if output is not None else scenario.output
         if out is None:
             return run_system(system, stop, None, dt, None, progress, selectors, realtime, live,
-                              close_units, scene_rate)
+                              close_units, scene_rate, master, loop)
         settings = {"stop_time": stop, "step": dt, "output": str(out), "record": selectors,
                     "seed": seed if seed is not None else scenario.seed if scenario else None,
-                    "realtime": realtime, "scene_rate": scene_rate}
+                    "realtime": realtime, "scene_rate": scene_rate, "master": master,
+                    "loop": loop}
         reads = files_read(system)
         if scenario is not None:
             reads[Path(scenario.path)] = "the scenario"
@@ -136,7 +144,7 @@ def run(scenario_or_system: str | Path | Scenario | System, stop_time: float | N
         raise
     meta = {**run_metadata(system, scenario, settings), **(metadata or {})}
     return run_system(system, stop, target, dt, meta, progress, selectors, realtime, live,
-                      close_units, scene_rate)
+                      close_units, scene_rate, master, loop)
 
 
 def _layout(system: System, selectors: list[str] | None, scene_rate: float) -> str:

@@ -11,6 +11,8 @@ Layout (every key, its type, bounds and default: cosim.core.schema, docs/scenari
     seed = 1                  # derives the seeds of random units that have none
     record = ["plant", "pid.u"]   # what to record (default: every output of every unit)
     scene_rate = 50.0         # Hz, the /scene topic drawing the plants (0: none)
+    master = "ordered"        # or "jacobi" (the exchange of fmpy's simulate_ssp, libcosim)
+    loop = "auto"             # in C when every unit is compiled; "python" to compare
 
     [units.plant]             # a plant (id or module path; built and cached) ...
     plant = "flexible_joint"
@@ -57,6 +59,8 @@ class Scenario:
     seed: int | None = None
     record: list[str] | None = None  # selectors "unit", "unit.port", "unit.prefix*"; None: all
     scene_rate: float = schema.SCENE_RATE.default  # Hz; 0: no /scene topic
+    master: str = schema.MASTER.default
+    loop: str = schema.LOOP.default
 
     def build_units(self, seed: int | None = None) -> list[Unit]:
         """Construct every unit (plant FMUs are built or taken from the cache). ``seed``
@@ -123,7 +127,8 @@ def parse_scenario(path: str | Path, data: dict, text: str = "") -> Scenario:
     output = run["output"] if run["output"] is not None else path.stem + schema.MCAP_SUFFIX
     record = list(run["record"]) if run["record"] is not None else None
     return Scenario(path, text, run["stop_time"], run["step"], Path(output), units,
-                    connections, run["seed"], record, run["scene_rate"])
+                    connections, run["seed"], record, run["scene_rate"], run["master"],
+                    run["loop"])
 
 
 # --- checks --------------------------------------------------------------------------------

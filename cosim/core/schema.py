@@ -35,8 +35,22 @@ SCENE_RATE = Param("scene_rate", "float", 50.0, "rate of the `/scene` topic (Fox
                    "SceneUpdate messages drawing each plant FMU that has a geometry, frame id "
                    "the unit's name, metres): one message every max(1, round(1 / (scene_rate "
                    "* step))) steps; 0: no scene", unit="Hz", lower=0.0)
+#: The masters (cosim.core.master): feedthrough outputs at t in order, or a Jacobi exchange.
+MASTERS = ("ordered", "jacobi")
+MASTER = Param("master", "str", MASTERS[0], "`\"ordered\"`: at each step the outputs at t, "
+               "feedthrough units in topological order (no delay across feedthrough); "
+               "`\"jacobi\"`: every unit gets the outputs read after the previous step and its "
+               "outputs are read after its step (one step of delay across feedthrough), as "
+               "fmpy's `simulate_ssp` and libcosim (docs/architecture.md, masters); every unit "
+               "at period 1",
+               choices=MASTERS)
+#: How the master steps: in C when every unit is compiled, or in Python.
+LOOPS = ("auto", "python")
+LOOP = Param("loop", "str", LOOPS[0], "`\"auto\"`: the loop runs in C when every unit is "
+             "compiled (plant FMUs, symbolic units), else in Python; `\"python\"`: in Python "
+             "always (the same trajectories, bit for bit; for comparison)", choices=LOOPS)
 #: ``[run]`` of a scenario file; the API and ``flexcosim run`` override each.
-RUN_KEYS = (STOP_TIME, STEP, OUTPUT, SEED, RECORD, SCENE_RATE)
+RUN_KEYS = (STOP_TIME, STEP, OUTPUT, SEED, RECORD, SCENE_RATE, MASTER, LOOP)
 
 REALTIME = Param("realtime", "float", None, "pace the run at this multiple of wall-clock speed",
                  lower=0.0, lower_open=True, nullable=True, default_doc="as fast as possible")
