@@ -222,15 +222,25 @@ class Definition:
 
     # --- continuous-time parts -----------------------------------------------------------
     def continuous(self, states, rates, method: str = "rk4", substeps: int = 1,
-                   why: str = "") -> None:
+                   why: str = "", start=None) -> None:
         """States with dynamics x' = rates(x, inputs, parameters, t), inputs held over the
-        sample, discretized by ``method`` "rk4" or "euler" in ``substeps`` steps of Ts/n."""
+        sample, discretized by ``method`` "rk4" or "euler" in ``substeps`` steps of Ts/n.
+        ``start``: the value the sample's integration starts from (an expression of the
+        states and inputs, same shape; default the states themselves), e.g. a filter state
+        set to its input at the first sample."""
         x, f = ca.vertcat(states), ca.vertcat(rates)
         if method not in ("rk4", "euler") or substeps < 1:
             raise ValueError(f"unit {self.name!r}: continuous() takes method 'rk4' or 'euler' "
                              f"and substeps >= 1, got {method!r}, {substeps!r}")
         step = discretize.rk4 if method == "rk4" else discretize.euler
-        self.update(x, step(x, f, self.t, self.Ts, substeps))
+        x_next = step(x, f, self.t, self.Ts, substeps)
+        if start is not None:
+            start = ca.vertcat(start)
+            if start.shape != x.shape:
+                raise ValueError(f"unit {self.name!r}: continuous() start has shape "
+                                 f"{start.shape}, the states {x.shape}")
+            x_next = ca.substitute([x_next], [x], [start])[0]
+        self.update(x, x_next)
         self._record(x, method, substeps, why)
 
     def zoh(self, states, A, B, v, why: str = "") -> None:
