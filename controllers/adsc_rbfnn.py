@@ -68,8 +68,9 @@ def _positive(name, default, doc, unit=""):
     Param("substeps", "int", 1, "RK4 steps per sample for the filters and adaptation laws",
           lower=1)))
 class AdscRbfnn(SymbolicUnit):
-    """Adaptive dynamic surface control of [zhang_adsc] eq. (11)–(28): surfaces S1…S4, filters
-    τ x_id' + x_id = x̄_i (x_id(0) = x̄_i(0)), RBF networks h1(x1), h2(x1, x3) whose weights and
+    """ADSC-RBFNN: adaptive dynamic surface control with RBF networks, [zhang_adsc] eq. (11)–(28).
+
+    Surfaces S1…S4, filters τ x_id' + x_id = x̄_i (x_id(0) = x̄_i(0)), RBF networks h1(x1), h2(x1, x3) whose weights and
     1/a estimates Θ̂1, Θ̂2 adapt by Θ̂' = Γ (φ S − η Θ̂), nonlinear damping δ²S/(2ε), and
     u = −Θ̂2ᵀφ2. Inputs ``q``, ``q_dot``, ``qm``, ``qm_dot`` (x1…x4) and ``r``, ``r_d1`` (x1d,
     x1d'); the filters and adaptation laws advance by ``substeps`` RK4 steps per sample."""

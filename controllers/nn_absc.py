@@ -60,8 +60,9 @@ def _positive(name, default, doc, unit=""):
     Param("mgl_n", "float", 5.0, "nominal MgL/I of the link model", "1/s^2"),
     Param("substeps", "int", 1, "RK4 steps per sample for the adaptation laws", lower=1)))
 class NnAbsc(SymbolicUnit):
-    """Adaptive backstepping after [zhang_adsc] eq. (61)–(64): errors e1…e4 against the
-    virtual controls α1…α3 of the nominal link model (exact derivatives by CasADi), then
+    """NN-ABSC: neural-network adaptive backstepping after [zhang_adsc] eq. (61)–(64).
+
+    Errors e1…e4 against the virtual controls α1…α3 of the nominal link model (exact derivatives by CasADi), then
     u = [−Ŵᵀh(x2, x3) − (η + δ2) sat(e4/ϕ) + α3' − k3 e4 − e3] / φ̂3 with the RBF weights Ŵ and
     the input-gain estimate φ̂3 adapted from V_ABSC. Inputs ``q``, ``q_dot``, ``qm``,
     ``qm_dot`` and ``r``, ``r_d1`` … ``r_d4``."""
