@@ -52,6 +52,19 @@ class Cubic(SymbolicUnit):
         b.output("x", x)
 
 
+@register("test_started_filter", role="other")
+class StartedFilter(SymbolicUnit):
+    """x' = (u − x)/0.01 by Euler, the filter set to its input at the first sample (start=)."""
+
+    def define(self, b):
+        u = b.input("u")
+        x, started = b.state("x", 5.0), b.state("started")
+        x_now = ca.if_else(started, x, u)
+        b.continuous(x, (u - x) / 0.01, "euler", 1, why="a test", start=x_now)
+        b.update(started, 1.0)
+        b.output("x", x_now)
+
+
 @register("test_gravity", role="other")
 class Gravity(SymbolicUnit):
     """G(q) and M(q) of the flexible joint at the measured q."""
@@ -99,6 +112,17 @@ def test_continuous_dynamics_against_solve_ivp_and_by_hand(method, substeps, ato
     sol = solve_ivp(lambda t, z: -2 * z**3 + u + np.sin(t), (0, (n - 1) * DT), [1.0],
                     t_eval=np.arange(n) * DT, method="DOP853", rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(x, sol.y[0], rtol=0, atol=atol)
+
+
+def test_continuous_start_sets_where_the_first_sample_integrates_from():
+    """start=: the first sample integrates from u_0 (not the declared x_0 = 5), later samples
+    from the stored state: x_{k+1} = x_k + Ts (u_k − x_k)/0.01, x_0 = u_0."""
+    u = [0.5, 1.0, -1.0, 2.0]
+    x = _run(StartedFilter("f"), np.array(u)[:, None])[:, 0]
+    ref = [u[0]]
+    for k in range(len(u) - 1):
+        ref.append(ref[-1] + DT * (u[k] - ref[-1]) / 0.01)
+    np.testing.assert_allclose(x, ref, rtol=1e-14)
 
 
 def test_plant_model_terms_by_hand():
