@@ -222,15 +222,20 @@ class Definition:
 
     # --- continuous-time parts -----------------------------------------------------------
     def continuous(self, states, rates, method: str = "rk4", substeps: int = 1,
-                   why: str = "") -> None:
+                   why: str = "", jump=None) -> None:
         """States with dynamics x' = rates(x, inputs, parameters, t), inputs held over the
-        sample, discretized by ``method`` "rk4" or "euler" in ``substeps`` steps of Ts/n."""
+        sample, discretized by ``method`` "rk4" or "euler" in ``substeps`` steps of Ts/n.
+        ``jump`` (an expression of the shape of x): an impulse at the sample, integrated
+        from x_k + jump (an event that resets the state, e.g. a kick)."""
         x, f = ca.vertcat(states), ca.vertcat(rates)
         if method not in ("rk4", "euler") or substeps < 1:
             raise ValueError(f"unit {self.name!r}: continuous() takes method 'rk4' or 'euler' "
                              f"and substeps >= 1, got {method!r}, {substeps!r}")
         step = discretize.rk4 if method == "rk4" else discretize.euler
-        self.update(x, step(x, f, self.t, self.Ts, substeps))
+        x_next = step(x, f, self.t, self.Ts, substeps)
+        if jump is not None:
+            x_next = ca.substitute([x_next], [x], [x + ca.vertcat(jump)])[0]
+        self.update(x, x_next)
         self._record(x, method, substeps, why)
 
     def zoh(self, states, A, B, v, why: str = "") -> None:

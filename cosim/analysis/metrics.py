@@ -160,9 +160,29 @@ def index_of_agreement(o, p) -> float:
     return 1.0 if den == 0 else float(1.0 - np.sum((p - o) ** 2) / den)
 
 
+def unpaired_peak_accuracy(o, p) -> float:
+    """UAPC2 = (max P − max O) / max O, the unpaired peak prediction accuracy of the US EPA's
+    photochemical model guidance (peaks compared regardless of time); 0 is perfect, < 0 the
+    model's peak is below the observed one. ValueError when max O ≤ 0."""
+    o, p = _arrays(o, p)
+    if o.max() <= 0:
+        raise ValueError("UAPC2 needs a positive observed peak (max O > 0)")
+    return float((p.max() - o.max()) / o.max())
+
+
+def mean_relative_error(o, p) -> float:
+    """MRE = mean((O − P) / O); 0 is perfect, > 0 the model under-predicts (the sign of FB).
+    ValueError when a sample of O is 0."""
+    o, p = _arrays(o, p)
+    if np.any(o == 0):
+        raise ValueError("MRE is undefined where O = 0")
+    return float(np.mean((o - p) / o))
+
+
 #: The statistical indices by their names in the tables of [pena_sfanfis].
 INDICES = {"FB": fractional_bias, "NMSE": nmse, "MG": geometric_mean_bias,
-           "VG": geometric_variance, "FAC2": fac2, "IOA": index_of_agreement}
+           "VG": geometric_variance, "FAC2": fac2, "IOA": index_of_agreement,
+           "UAPC2": unpaired_peak_accuracy, "MRE": mean_relative_error}
 
 
 def indices(o, p) -> dict[str, float]:

@@ -122,8 +122,11 @@ def _time_derivative_unit(unit: str) -> str:
     return f"{unit[:-2]}/s2" if unit.endswith("/s") else f"{unit}/s"
 
 
-def casadi_functions(model: PlantModel) -> list[ca.Function]:
-    """The generated functions, arguments as in runtime/fcs_model.h."""
+def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Function]:
+    """The generated functions, arguments as in runtime/fcs_model.h. ``jacobians=False``:
+    the two Jacobian functions return nothing (for an FMU that declares no directional
+    derivatives and has no implicit solver: a discrete-time unit, whose dense Jacobians would
+    only cost code size and compile time; the runtime's Jacobian buffer stays zero)."""
     x, p = model.x, model.p
     u_all = ca.vertcat(model.u, model.d)
     lim = model.limits
@@ -138,9 +141,15 @@ def casadi_functions(model: PlantModel) -> list[ca.Function]:
         ca.Function("plant_limits", [x, p], [dense(limit_rows)]),
         # column-major dense Jacobians w.r.t. [x; u]: the implicit solver reads the first nx
         # columns of jac_rhs; directional derivatives use both
-        ca.Function("plant_jac_rhs", [x, u_all, p], [dense(ca.jacobian(model.rhs, xu))]),
-        ca.Function("plant_jac_outputs", [x, u_all, p], [dense(ca.jacobian(model.h, xu))]),
+        ca.Function("plant_jac_rhs", [x, u_all, p],
+                    [dense(_jacobian(model.rhs, xu, jacobians))]),
+        ca.Function("plant_jac_outputs", [x, u_all, p],
+                    [dense(_jacobian(model.h, xu, jacobians))]),
     ]
+
+
+def _jacobian(expr: ca.SX, wrt: ca.SX, exact: bool) -> ca.SX:
+    return ca.jacobian(expr, wrt) if exact else ca.SX(0, 1)
 
 
 def _c_string(text: str) -> str:

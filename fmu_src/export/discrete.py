@@ -103,7 +103,9 @@ def write_sources(system: DiscreteSystem, directory: Path, fmi_version: int = 2)
     """Every C source into ``directory``; returns the instantiation token, derived from the
     sources, the variable table, the FMI version and the generators."""
     directory.mkdir(parents=True, exist_ok=True)
-    casadi_file = codegen.write_casadi(codegen.casadi_functions(system), directory)
+    # providesDirectionalDerivative = false (discrete_description): no Jacobians are evaluated
+    casadi_file = codegen.write_casadi(codegen.casadi_functions(system, jacobians=False),
+                                       directory)
     table = variables(system)
     digest = hashlib.sha256(f"FMI {fmi_version} discrete".encode())
     digest.update(casadi_file.read_bytes())

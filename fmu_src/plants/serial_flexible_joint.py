@@ -12,6 +12,10 @@ from the centre-of-mass kinematics:
     V = g (m_1 y_c1 + m_2 y_c2) + Σ_i ½ Ks_i (q_i − θ_i)²,
     D = Σ_i ½ f_if q_i'² + ½ B_mi θ_i'²,    Q = [τ_d1, τ_d2, τ_1, τ_2].
 
+Option ``joints="rigid"`` is the document's own setup, eq. (1)–(2) with the motors rigidly
+coupled (θ_i ≡ q_i, the limit Ks → ∞): 4 states q1, q2, q1', q2', the motor inertias J_mi and
+dampings B_mi acting on the joints (J_m1 adds to M11, J_m2 to M22), no spring outputs.
+
 Option ``spring_damping=True`` adds a damper Ds_i across each spring, D += ½ Ds_i (q_i' − θ_i')²;
 the link angles then have relative degree 3 (the damper couples θ_i' into q_i'').
 
@@ -53,10 +57,19 @@ J12 = 0.18028257 - M1 * 0.079**2  # kg.m2, stage 1 loaded with stage 2 about axi
 I1 = J12 - M1 * LINK**2 - M2 * (2 * LINK) ** 2 - I2
 
 
-def build(spring_damping: bool = False) -> PlantModel:
-    """Derive the plant; ``spring_damping`` adds dampers Ds1, Ds2 across the springs."""
+JOINTS = ("flexible", "rigid")
+
+
+def build(spring_damping: bool = False, joints: str = "flexible") -> PlantModel:
+    """Derive the plant; ``spring_damping`` adds dampers Ds1, Ds2 across the springs;
+    ``joints="rigid"`` couples motor and link rigidly ([pena_sfanfis] eq. (1)–(2))."""
     if not isinstance(spring_damping, bool):
         raise TypeError(f"spring_damping must be true or false, got {spring_damping!r}")
+    if joints not in JOINTS:
+        raise ValueError(f"joints must be one of {list(JOINTS)}, got {joints!r}")
+    rigid = joints == "rigid"
+    if rigid and spring_damping:
+        raise ValueError("spring_damping needs joints = \"flexible\" (rigid joints have no spring)")
     b = PlantBuilder("serial_flexible_joint", DESCRIPTION)
     m1 = b.parameter("m1", M1, "kg", "mass of link 1", positive=True)
     m2 = b.parameter("m2", M2, "kg", "mass of link 2", positive=True)
@@ -73,8 +86,8 @@ def build(spring_damping: bool = False) -> PlantModel:
                      lower=0.0)
     f2 = b.parameter("f2f", 0.085608, "N.m.s/rad", "viscous friction of joint 2 (link side)",
                      lower=0.0)
-    ks = [b.parameter(f"Ks{i}", v, "N.m/rad", f"stiffness of the joint {i} spring",
-                      positive=True) for i, v in ((1, KS1), (2, KS2))]
+    ks = [] if rigid else [b.parameter(f"Ks{i}", v, "N.m/rad", f"stiffness of the joint {i} "
+                                       "spring", positive=True) for i, v in ((1, KS1), (2, KS2))]
     jm = [b.parameter(f"Jm{i}", v, "kg.m2", f"motor {i} inertia reflected to the joint",
                       positive=True) for i, v in ((1, JM1), (2, JM2))]
     bm = [b.parameter(f"Bm{i}", v, "N.m.s/rad", f"motor {i} viscous damping at the joint",
@@ -82,7 +95,8 @@ def build(spring_damping: bool = False) -> PlantModel:
     ds = [b.parameter(f"Ds{i}", v, "N.m.s/rad", f"damping across the joint {i} spring",
                       lower=0.0) for i, v in ((1, 0.1), (2, 0.01))] if spring_damping else []
     links = [b.coordinate(f"q{i}", "rad", f"link {i} angle") for i in (1, 2)]
-    motors = [b.coordinate(f"theta{i}", "rad", f"motor {i} angle (joint side)") for i in (1, 2)]
+    motors = links if rigid else [b.coordinate(f"theta{i}", "rad", f"motor {i} angle (joint "
+                                               "side)") for i in (1, 2)]
     taus = [b.input(f"tau{i}", "N.m", f"motor {i} torque (joint side)") for i in (1, 2)]
     dist = [b.disturbance(f"tau_d{i}", "N.m", f"disturbance torque on link {i}")
             for i in (1, 2)]
@@ -94,7 +108,7 @@ def build(spring_damping: bool = False) -> PlantModel:
                ca.vertcat(l1 * ca.sin(a1) + lc2 * ca.sin(a12),
                           -l1 * ca.cos(a1) - lc2 * ca.cos(a12))]
     v1, v2 = (ca.jtimes(p, q, qd) for p in centres)
-    phis = [c.pos - m.pos for c, m in zip(links, motors)]
+    phis = [] if rigid else [c.pos - m.pos for c, m in zip(links, motors)]
     b.T = (0.5 * m1 * ca.sumsqr(v1) + 0.5 * m2 * ca.sumsqr(v2) + 0.5 * I1p * qd[0] ** 2
            + 0.5 * I2p * (qd[0] + qd[1]) ** 2
            + sum(0.5 * j * m.vel**2 for j, m in zip(jm, motors)))
@@ -103,11 +117,12 @@ def build(spring_damping: bool = False) -> PlantModel:
     b.D = (0.5 * f1 * qd[0] ** 2 + 0.5 * f2 * qd[1] ** 2
            + sum(0.5 * bb * m.vel**2 for bb, m in zip(bm, motors))
            + sum(0.5 * d * (c.vel - m.vel) ** 2 for d, c, m in zip(ds, links, motors)))
-    b.Q = ca.vertcat(*dist, *taus)
+    b.Q = ca.vertcat(*[d + t for d, t in zip(dist, taus)]) if rigid else ca.vertcat(*dist, *taus)
 
-    for c in links + motors:
+    coordinates = links if rigid else links + motors
+    for c in coordinates:
         b.output(c.name, c.pos, "rad", c.description)
-    for c in links + motors:
+    for c in coordinates:
         b.output(f"{c.name}_dot", c.vel, "rad/s", f"{c.description} rate")
     for i, phi in enumerate(phis, 1):
         b.output(f"phi{i}", phi, "rad", f"spring {i} deflection q{i} - theta{i}")
@@ -118,5 +133,6 @@ def build(spring_damping: bool = False) -> PlantModel:
     for c in links:
         b.limit(c.name, c.pos, -JOINT_RANGE, JOINT_RANGE, "warning",
                 "joint range of [pena_sfanfis], [-pi/4, pi/4]")
-    b.solver = {"method": "rk4", "step": 1.25e-4}  # 4e-8 relative vs Radau over 5 s
+    # flexible: 4e-8 relative vs Radau over 5 s; rigid: fastest mode f2/M22 = 168 1/s
+    b.solver = {"method": "rk4", "step": 5e-4 if rigid else 1.25e-4}
     return b.derive()
