@@ -48,7 +48,7 @@ def oscillation_rate(q, qd, m, l, r1, r2, k1, k2, b, g=G):
          "amplitude B_l of the delayed signal", "rad"),
     Param("delay_fraction", "float", 0.125, "delay of signals 3–4 as a fraction of the period "
           "(Table 1: 12.5 s, 8.333 s = 1/8)", lower=0.0),
-    _per("excitation", "float_or_floats", (0.25, 0.30),
+    _per("excitation", "float_or_floats", (0.25, 0.15),
          "amplitude a_l of the identification current a_l sin(ω_l t)", "A"),
     _per("mass", "float_or_floats", (1.578, 0.157), "mass m of eq. (43)", "kg", lower=0.0,
          lower_open=True),

@@ -67,12 +67,14 @@ class StPid(SymbolicUnit):
         lam, p0, trace_max = b.param("forgetting"), b.param("p0"), b.param("trace_max")
         pole = ca.exp(-b.param("omega_c") * b.Ts)
         ktg, u_max = b.param("Ktg", per=JOINTS), b.param("u_max")
+        b_min = b.param("b_min_fraction")
         for i, j in enumerate(JOINTS):
             q = b.input(f"q{j}", "rad", f"measured angle of joint {j}")
             sp = b.input(f"sp{j}", "rad", f"set point of joint {j}")
             theta0 = nominal_arx(*NOMINAL[j], ts)
             theta = b.states(f"theta{j}", 3, list(theta0), doc=f"[a1, a2, b] of joint {j}")
-            P = ca.reshape(b.states(f"P{j}", 9, list((p0 * np.eye(3)).ravel()),
+            P = ca.reshape(b.states(f"P{j}", 9, [p0 if r == c else 0.0 for r in range(3)
+                                                  for c in range(3)],
                                     doc=f"RLS covariance of joint {j}"), 3, 3)
             y1, y2 = b.state(f"y1_{j}", 0.0, "rad"), b.state(f"y2_{j}", 0.0, "rad")
             u1 = b.state(f"u1_{j}", 0.0, "A")
@@ -80,8 +82,7 @@ class StPid(SymbolicUnit):
             phi = ca.vertcat(-y1, -y2, u1)
             gain = ca.mtimes(P, phi) / (lam + ca.mtimes([phi.T, P, phi]))
             est = theta + gain * (q - ca.dot(phi, theta))
-            est = ca.vertcat(est[0], est[1], ca.fmax(est[2], b.param("b_min_fraction")
-                                                   * theta0[2]))
+            est = ca.vertcat(est[0], est[1], ca.fmax(est[2], b_min * theta0[2]))
             p_new = (P - ca.mtimes(gain, ca.mtimes(phi.T, P))) / lam
             p_new = p_new * ca.fmin(1.0, trace_max / ca.trace(p_new))
             q0, q1, q2 = pole_placement(est[0], est[1], est[2], pole)
