@@ -24,12 +24,14 @@ from cosim.core.registry import register
     Param("init_seed", "int", 18, "seed of the weights' U[−1, 1] draw", lower=0),
     Param("alpha", "float", 0.1, "α-LMS rate (stable for 0 < α < 2)", lower=0.0, upper=2.0),
     Param("delta", "float", 1e-6, "guard δ of the normalisation", lower=0.0, lower_open=True),
-    Param("rho", "float_or_floats", (1.0, 5.0), "control step ρ_l (per joint)", "A^2/rad"),
+    Param("rho", "float_or_floats", (0.009, 0.09), "control step ρ_l (per joint)", "A^2/rad"),
     Param("Ktg", "float_or_floats", (8.925, 0.87), "torque per ampere at the joint",
           "N.m/A", lower=0.0, lower_open=True),
     Param("u_max", "float", 1.2, "current limit", "A", lower=0.0, lower_open=True)))
 class Madaline(SymbolicUnit):
-    """Per joint l, ŷ_l = w_lᵀ [x; 1] with x = [q1, e1, u1, q2, e2, u2, 0, 0] of step k−1
+    """MADALINE identifier/controller: one ADALINE per joint, α-LMS, eq. (21) on its u-weight.
+
+    Per joint l, ŷ_l = w_lᵀ [x; 1] with x = [q1, e1, u1, q2, e2, u2, 0, 0] of step k−1
     (the regressor of eq. 31, no stochastic inputs); at sample k, ε = q_l − ŷ_l and
     w_l ← w_l + α ε [x; 1] / (δ + ‖[x; 1]‖²); in control
     u_l = sat(u_{l,k−1} + ρ_l (SP_l − q_l) w_{l,u_l}, ±u_max). Outputs ``u<l>`` [A],

@@ -73,7 +73,10 @@ def oscillation_rate(q, qd, m, l, r1, r2, k1, k2, b, g=G):
     Param("substeps", "int", 4, "RK4 sub-steps of the oscillation per sample", lower=1),
     SEED))
 class OpcdSetup(SymbolicUnit):
-    """Per joint l (ports suffixed 1, 2), at t_k, from the plant's angle input ``q<l>``:
+    """[pena_sfanfis] setup of both joints: Table 1's signals, the OPCD oscillation and the gated
+    OU deviation added to the plant's angles.
+
+    Per joint l (ports suffixed 1, 2), at t_k, from the plant's angle input ``q<l>``:
 
     * ``sp<l>`` = A_l sin(ω_l t), ``sd<l>`` = B_l sin(ω_l (t − T_l·delay_fraction)) (Table 1's
       signals 1–4; T_l = 2π/ω_l), ``u<l>`` = a_l sin(ω_l t) [A] (the identification current);

@@ -92,9 +92,9 @@ def setup_inputs(b, mode):
     Param("error_input", "str", "tracking", "the e inputs of the regressor: SP − q "
           "(tracking) or the model's residual q − ŷ", choices=("tracking", "residual")),
     Param("init_seed", "int", 18, "seed of the consequents' U[−1, 1] draw", lower=0),
-    Param("alpha", "float_or_floats", 0.05, "learning rate α_l (one, or per joint)",
+    Param("alpha", "float_or_floats", 0.01, "learning rate α_l (one, or per joint)",
           lower=0.0),
-    Param("rho", "float_or_floats", (1.0, 5.0), "control step ρ_l (per joint)", "A^2/rad"),
+    Param("rho", "float_or_floats", (0.009, 0.09), "control step ρ_l (per joint)", "A^2/rad"),
     Param("ou_theta", "float_or_floats", 0.0955, "θ_l of the Lou term (eq. 37)", "1/s",
           lower=0.0),
     Param("ou_sigma", "float_or_floats", 0.0100, "σ_l of the Lou term (eq. 37)",
@@ -106,7 +106,9 @@ def setup_inputs(b, mode):
           lower_open=True),
     SEED))
 class SfAnfis(SymbolicUnit):
-    """Per joint l a Sugeno model ŷ_l = Σ_j hn_j Σ_i c_lji x_i of x = [q1, e1, u1, q2, e2, u2,
+    """SF-ANFIS identification model and adaptive stochastic control law of both joints.
+
+    Per joint l a Sugeno model ŷ_l = Σ_j hn_j Σ_i c_lji x_i of x = [q1, e1, u1, q2, e2, u2,
     Lou1, Lou2] of step k−1 (eq. 31), 5 rules, product Gaussian memberships from Table 2.
 
     At sample k: ŷ_{l,k} (output ``yhat<l>``); learning by eq. (17)–(19) on ε = q_l − ŷ_l

@@ -52,7 +52,9 @@ def pole_placement(a1, a2, b, p):
           "N.m/A", lower=0.0, lower_open=True),
     Param("u_max", "float", 1.2, "current limit", "A", lower=0.0, lower_open=True)))
 class StPid(SymbolicUnit):
-    """Per joint l (inputs ``q<l>``, ``sp<l>``; e = SP − q): RLS with forgetting λ,
+    """Self-tuning PID of both joints: RLS estimate, pole-placement PID (incremental).
+
+    Per joint l (inputs ``q<l>``, ``sp<l>``; e = SP − q): RLS with forgetting λ,
     K = Pφ/(λ + φᵀPφ), θ ← θ + K(y − φᵀθ), P ← (P − KφᵀP)/λ (trace capped), φ = [−y_{k−1},
     −y_{k−2}, u_{k−1}], θ_0 the nominal rigid joint's ZOH model at ``ts``, b ≥ b_min; then
     u_k = sat(u_{k−1} + q0 e_k + q1 e_{k−1} + q2 e_{k−2}, ±u_max) with q0..q2 by pole

@@ -35,7 +35,7 @@ def test_rigid_variant_is_eq_1_2_with_the_motors_on_the_joints(rigid):
     p = [v for k, v in prm.items()] + [0.0] * 4
     for _ in range(20):
         x, tau, d = rng.uniform(-1, 1, 4), rng.normal(size=2), rng.normal(size=2)
-        got = np.array(rhs(x, np.r_[tau, d], p)).ravel()
+        got = np.array(rhs(x, tau, d, p)).ravel()
         want = rigid_arm_rhs(ref_prm, tau + d)(0.0, x)
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
     assert [o.signal.name for o in rigid.outputs][:4] == ["q1", "q2", "q1_dot", "q2_dot"]
@@ -90,8 +90,8 @@ def _reference_oscillation(j, t_end):
 
 def test_opcd_setup_signals_gate_oscillation_and_ou():
     """Over 26 s (joint 2's first OPCD at 20.8 s, a kick of κ·s_d): signals and gate exact,
-    the oscillation within RK4's error of DOP853, the OU deviation the recursion of eq. (11)
-    on the unit's own draws."""
+    the oscillation within RK4's error of DOP853, the OU deviation zero outside the gate and
+    the measured angle the sum."""
     unit = OpcdSetup("setup", seed=5, ou_theta=2.0, ou_sigma=0.01)
     unit.reset(0.0, DT)
     names = unit.outputs

@@ -56,7 +56,7 @@ class EdaMago:
         self.size = population
         self.X = np.empty((0, self.lo.size))
         self.f = np.empty(0)
-        self._initial = self.rng.uniform(self.lo, self.hi, (population, self.lo.size))
+        self._initial = list(self.rng.uniform(self.lo, self.hi, (population, self.lo.size)))
 
     @property
     def best(self) -> tuple[np.ndarray, float]:
@@ -64,9 +64,9 @@ class EdaMago:
         return self.X[i].copy(), float(self.f[i])
 
     def ask(self) -> np.ndarray:
-        """The next individual to evaluate."""
-        if len(self.f) < self.size:
-            return self._initial[len(self.f)].copy()
+        """The next individual to evaluate (the initial population first, one each)."""
+        if self._initial:
+            return self._initial.pop(0)
         mean = self.X.mean(axis=0)
         if self.rng.random() < 0.5:
             best = self.X[int(np.argmin(self.f))]
