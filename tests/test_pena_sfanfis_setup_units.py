@@ -108,7 +108,8 @@ def test_opcd_setup_signals_gate_oscillation_and_ou():
         np.testing.assert_allclose(Y[f"sd{j + 1}"], sd, atol=1e-12)
         np.testing.assert_array_equal(Y[f"f{j + 1}"], (np.abs(sd) >= np.abs(s)).astype(float))
         d = _reference_oscillation(j, t_end)
-        assert np.abs(d).max() > 0.02  # a kick happened
+        # joint 2's first crossing is at 20.8 s (a kick), joint 1's at 31.25 s (at rest until then)
+        assert np.abs(d).max() > 0.02 if j == 1 else np.abs(d).max() < 1e-12
         np.testing.assert_allclose(Y[f"d{j + 1}"], d, atol=1e-6 * np.abs(d).max() + 1e-9)
         ou = Y[f"ou{j + 1}"]
         on = Y[f"f{j + 1}"] == 1
