@@ -10,8 +10,8 @@ import casadi as ca
 import numpy as np
 
 from controllers.compiled import SymbolicUnit
-from controllers.sf_anfis import (CONTROL_SLOT, INPUTS, JOINTS, MODES, control_step, regressor,
-                                  setup_inputs)
+from controllers.sf_anfis import (CONTROL_SLOT, INPUTS, JOINTS, MODES, control_step,
+                                  joint_outputs, regressor, setup_inputs)
 from cosim.core.params import Param
 from cosim.core.registry import register
 
@@ -59,9 +59,5 @@ class Madaline(SymbolicUnit):
             u = (u_in[i] if mode == "identification"
                  else control_step(x[slot], rho[i], sp[i] - q[i], jhat, 0.0, u_max))
             new_x.update({f"q{j}": q[i], f"e{j}": e, f"u{j}": u})
-            if mode == "control":
-                b.output(f"u{j}", u, "A", f"control current of joint {j}")
-                b.output(f"tau{j}", ktg[i] * u, "N.m", f"joint torque Ktg u, joint {j}")
-            b.output(f"yhat{j}", y, "rad", f"model output ŷ of joint {j} (predicts q_k)")
-            b.output(f"jhat{j}", jhat, "rad/A", f"sensitivity w_u of joint {j}")
+            joint_outputs(b, j, mode, u, ktg[i], y, jhat)
         b.update(x, ca.vertcat(*[new_x[name] for name in INPUTS]))

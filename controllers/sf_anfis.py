@@ -66,6 +66,16 @@ def control_step(u_prev, rho, e, jhat, lou, u_max):
     return saturate(u_prev + rho * e * jhat + lou, -u_max, u_max)
 
 
+def joint_outputs(b, j, mode, u, ktg, y, jhat):
+    """Outputs of joint j: ``u<j>`` [A] and ``tau<j>`` = Ktg u [N·m] (control mode only),
+    ``yhat<j>`` (the model's prediction of q_k) and ``jhat<j>`` (its sensitivity ∂ŷ/∂u)."""
+    if mode == "control":
+        b.output(f"u{j}", u, "A", f"control current of joint {j}")
+        b.output(f"tau{j}", ktg * u, "N.m", f"joint torque Ktg u, joint {j}")
+    b.output(f"yhat{j}", y, "rad", f"model output ŷ of joint {j} (predicts q_k)")
+    b.output(f"jhat{j}", jhat, "rad/A", f"sensitivity ∂ŷ/∂u of joint {j}")
+
+
 def regressor(b, initial=0.0):
     """The stored C-ARMA(1,1,1,1) regressor x_k of eq. (31), 8 states (values of step k−1)."""
     return ca.vertcat(*[b.state(f"x_{name}", initial, doc=f"regressor entry {name}, step k-1")
@@ -168,11 +178,7 @@ class SfAnfis(SymbolicUnit):
             u = (u_in[i] if mode == "identification"
                  else control_step(u_prev, rho[i], sp[i] - q[i], jhat, lou, u_max))
             new_x.update({f"q{j}": q[i], f"e{j}": e, f"u{j}": u, f"lou{j}": lou})
-            if mode == "control":
-                b.output(f"u{j}", u, "A", f"control current of joint {j}")
-                b.output(f"tau{j}", ktg[i] * u, "N.m", f"joint torque Ktg u, joint {j}")
-            b.output(f"yhat{j}", y, "rad", f"model output ŷ of joint {j} (predicts q_k)")
-            b.output(f"jhat{j}", jhat, "rad/A", f"sensitivity ∂ŷ/∂u of joint {j}")
+            joint_outputs(b, j, mode, u, ktg[i], y, jhat)
         b.update(x, ca.vertcat(*[new_x[name] for name in INPUTS]))
 
     @staticmethod

@@ -104,7 +104,8 @@ def main(argv=None) -> None:
         print(f"| {model} | " + " | ".join(cells) + f" | {score:g} |")
     if failed:
         print("\nnot scored (the run failed): " + ", ".join(failed))
-    areas = radar(rows, args.folder / args.png, f"Fig. 10: grades of the indices ({args.folder.name})")
+    areas = radar(rows, args.folder / args.png,
+                  f"Fig. 10: grades of the indices ({args.folder.name})")
     print("\nradar areas: " + ", ".join(f"{k} {v:.1f}" for k, v in areas.items()))
 
 
