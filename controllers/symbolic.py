@@ -222,24 +222,29 @@ class Definition:
 
     # --- continuous-time parts -----------------------------------------------------------
     def continuous(self, states, rates, method: str = "rk4", substeps: int = 1,
-                   why: str = "", start=None) -> None:
+                   why: str = "", start=None, jump=None) -> None:
         """States with dynamics x' = rates(x, inputs, parameters, t), inputs held over the
         sample, discretized by ``method`` "rk4" or "euler" in ``substeps`` steps of Ts/n.
         ``start``: the value the sample's integration starts from (an expression of the
         states and inputs, same shape; default the states themselves), e.g. a filter state
-        set to its input at the first sample."""
+        set to its input at the first sample. ``jump`` (same shape): an impulse at the
+        sample, added to the start (an event that resets the state, e.g. a kick)."""
         x, f = ca.vertcat(states), ca.vertcat(rates)
         if method not in ("rk4", "euler") or substeps < 1:
             raise ValueError(f"unit {self.name!r}: continuous() takes method 'rk4' or 'euler' "
                              f"and substeps >= 1, got {method!r}, {substeps!r}")
         step = discretize.rk4 if method == "rk4" else discretize.euler
         x_next = step(x, f, self.t, self.Ts, substeps)
+        begin = x
         if start is not None:
-            start = ca.vertcat(start)
-            if start.shape != x.shape:
+            begin = ca.vertcat(start)
+            if begin.shape != x.shape:
                 raise ValueError(f"unit {self.name!r}: continuous() start has shape "
-                                 f"{start.shape}, the states {x.shape}")
-            x_next = ca.substitute([x_next], [x], [start])[0]
+                                 f"{begin.shape}, the states {x.shape}")
+        if jump is not None:
+            begin = begin + ca.vertcat(jump)
+        if start is not None or jump is not None:
+            x_next = ca.substitute([x_next], [x], [begin])[0]
         self.update(x, x_next)
         self._record(x, method, substeps, why)
 
