@@ -57,10 +57,13 @@ def gaussian(x, center, width):
     return ca.exp(-((x - center) ** 2) / (2.0 * width**2))
 
 
-def rule_strengths(memberships_a: list, memberships_b: list) -> ca.SX:
-    """Firing strengths of the full rule table of two inputs with the product t-norm, row
-    major: rule (i, j) = μ_a,i · μ_b,j; shape (len(a)·len(b),)."""
-    return ca.vertcat(*[ma * mb for ma in memberships_a for mb in memberships_b])
+def rule_strengths(memberships_a: list, memberships_b: list, t_norm: str = "product") -> ca.SX:
+    """Firing strengths of the full rule table of two inputs, row major: rule (i, j) =
+    μ_a,i · μ_b,j (``t_norm`` "product") or min(μ_a,i, μ_b,j) ("min"); shape (len(a)·len(b),)."""
+    if t_norm not in ("product", "min"):
+        raise ValueError(f"t_norm must be 'product' or 'min', got {t_norm!r}")
+    both = ca.fmin if t_norm == "min" else (lambda x, y: x * y)
+    return ca.vertcat(*[both(ma, mb) for ma in memberships_a for mb in memberships_b])
 
 
 def weighted_average(strengths, consequents, epsilon: float = 1e-12):

@@ -242,6 +242,12 @@ class Definition:
         self._fixed_ts = True
         self._record(x, "zoh", 1, why)
 
+    def fixed_sample_period(self) -> float:
+        """The build's Ts [s] as a number, for laws whose structure depends on it (a delay
+        line's length); the unit then runs at that sample period only, as with :meth:`zoh`."""
+        self._fixed_ts = True
+        return self.sample_period
+
     def _record(self, x: ca.SX, method: str, substeps: int, why: str) -> None:
         names = tuple(x[i].name().removeprefix("state.") for i in range(x.numel()))
         self._discretizations.append(Discretization(names, method, substeps, why))
