@@ -52,6 +52,15 @@ FRAME_PARAMS = (
 _UNITS = {"q": ("rad", "rad/s^4"), "K": ("N.m/rad", "N.m/rad/s^2")}
 
 
+def _decoupled(G: ca.SX, rhs: ca.SX) -> ca.SX:
+    """u = G⁻¹ rhs for the 2×2 decoupling matrix (Cramer's rule); u = 0 where det G = 0 (only
+    at the chute's ends, K = 0 or K' = 0, outside the plant's domain) so that the outputs stay
+    finite there."""
+    det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+    adjugate = ca.vertcat(G[1, 1] * rhs[0] - G[0, 1] * rhs[1], G[0, 0] * rhs[1] - G[1, 0] * rhs[0])
+    return ca.if_else(det != 0, adjugate / det, ca.SX.zeros(2))
+
+
 class LesoLinearizingController(SymbolicUnit):
     """Base of the [ye_vsj] controllers (module docstring)."""
 
@@ -76,7 +85,7 @@ class LesoLinearizingController(SymbolicUnit):
             channels.append((eso, Channel(name, r, eso.z, eso.innovation, ref, E)))
         (eso_q, q), (eso_K, K) = channels
         v, diagnostics = self.virtual_inputs(b, q, K)
-        u = ca.solve(G, v - drift)
+        u = _decoupled(G, v - drift)
         u_max = b.param("u_max")
         tau = saturate(u, -u_max, u_max)
         sat_v = drift + ca.mtimes(G, tau)
