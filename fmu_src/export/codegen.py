@@ -59,12 +59,17 @@ RUNTIME_PARAMETERS = (
                      "category logStatusWarning and the call returns OK, so importers that stop "
                      "at the first warning run on", Range(0, 1, integer=True, labels={0: "off",
                                                                                        1: "on"})),
+    RuntimeParameter("solver.tolerance", "", "0: fixed sub-steps (solver.step); > 0: adaptive "
+                     "steps of at most solver.step chosen by the embedded error estimate "
+                     "(Radau IIA: Hairer-Wanner; RK4: an order-3 pair), the local error of each "
+                     "state at most this times (its peak magnitude so far + 1e-6)",
+                     Range.declared(lower=0.0), key="tolerance"),
 )
 
 
 def runtime_start(model: PlantModel, prm: RuntimeParameter) -> float:
     """Start value of a runtime parameter from ``model.solver`` (method names → codes)."""
-    if prm.key is None:
+    if prm.key is None or (prm.key == "tolerance" and prm.key not in model.solver):
         return prm.default
     value = model.solver[prm.key]
     if prm.key != "method":

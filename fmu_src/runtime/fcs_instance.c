@@ -302,6 +302,7 @@ FcsStatus fcs_do_step(FcsInstance *inst, double t, double h) {
     if (m->discrete) return fcs_discrete_step(inst, h);
     settings.method = runtime[FCS_RUNTIME_SOLVER_METHOD];
     settings.max_step = runtime[FCS_RUNTIME_SOLVER_STEP];
+    settings.tolerance = runtime[FCS_RUNTIME_SOLVER_TOLERANCE];
     settings.strict = strict(inst);
     status = fcs_solver_advance(inst->solver, &inst->plant, &settings, inst->x, inst->time, h,
                                 &inst->logger);

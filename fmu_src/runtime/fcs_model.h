@@ -70,7 +70,8 @@ enum {
     FCS_RUNTIME_SOLVER_STEP = 0,
     FCS_RUNTIME_SOLVER_METHOD = 1,
     FCS_RUNTIME_STRICT = 2,  /* 1: advisories return a warning status (fcs_log.h) */
-    FCS_RUNTIME_COUNT = 3
+    FCS_RUNTIME_SOLVER_TOLERANCE = 3,  /* 0: fixed sub-steps; > 0: adaptive (fcs_solver.h) */
+    FCS_RUNTIME_COUNT = 4
 };
 
 typedef struct {

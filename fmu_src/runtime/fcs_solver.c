@@ -1,59 +1,51 @@
 /* The embedded fixed-step solvers; see fcs_solver.h. */
 #include "fcs_solver.h"
-#include "fcs_linalg.h"
+#include "fcs_radau.h"
 #include "fcs_resolution.h"
 
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* Newton iteration of the Radau IIA stage equations.  Converged when every increment is at
- * most NEWTON_TOL times its scale |x_i| + |Z_i| + dt sum_j |J_ij| |x_j|: the state, the stage
- * increment and the size of the terms that make up dt x_i' (round-off of the stage equation is
- * relative to these, so a rate near zero made of large cancelling terms still converges);
- * diverged when the scaled increment does not shrink. */
-#define NEWTON_TOL 1e-10
-#define NEWTON_MAX_ITER 10
-#define FCS_STR(v) #v
-#define FCS_XSTR(v) FCS_STR(v)
+/* Adaptive steps: the local error of state i is measured against
+ * tolerance * (max(|x_i| at the step's ends, peak |x_i| since initialization) + SCALE_FLOOR)
+ * (SI units), and the next step is dt (1 / err)^(1/4) (both estimates are of order 3) times a
+ * safety factor, within [dt / 5, 8 dt]; a step whose Newton iteration fails is halved. */
+#define SCALE_FLOOR 1e-6
+#define MIN_STEP_FRACTION 1e-10 /* of h: below it the doStep fails */
 
 struct FcsSolver {
     int nx, nu;
     double *f0;       /* nx: rhs at the start of the doStep (the first RK4 stage too) */
-    double *stage;    /* 5nx: RK4 stages k1..k4 and the trial state */
+    double *stage;    /* 6nx: RK4 stages k1..k4, the trial state and k5 = rhs(x_new) */
     double *x_start;  /* nx: the state at the start of the doStep, restored on failure */
-    double *jac;      /* nx*(nx+nu): d rhs / d [x; u] at the start of the sub-step */
-    double *newton;   /* (3nx)^2: I - dt (A (x) J), then its LU factors */
-    int *piv;         /* 3nx: LU row exchanges */
-    double *z;        /* 3nx: stage increments Z_a = X_a - x, a = 0, 1, 2 */
-    double *r;        /* 3nx: residual, then the Newton increment */
-    double *fz;       /* 3nx: rhs at the stages */
-    double *xs;       /* nx: one stage state x + Z_a */
-    double *terms;    /* nx: dt sum_j |J_ij| |x_j|, part of the increments' scale */
+    double *x_new;    /* nx: the end of a step */
+    double *scale;    /* nx: the error estimate's scale */
+    double *jac;      /* nx*(nx+nu): d rhs / d [x; u] */
+    FcsRadau *radau;
     FcsResolution *resolution;
+    /* carried from one doStep to the next (FMU state): the next adaptive step, 0 after
+     * initialization, and the peak |x_i| (nx) */
+    double *carried;
 };
 
 FcsSolver *fcs_solver_new(const FcsModel *m) {
-    const size_t nx = (size_t)m->nx, n = 3 * nx;
+    const size_t nx = (size_t)m->nx;
     FcsSolver *w = calloc(1, sizeof *w);
     if (!w) return NULL;
     w->nx = m->nx;
     w->nu = m->nu;
     w->f0 = calloc(nx + 1, sizeof(double));
-    w->stage = calloc(5 * nx + 1, sizeof(double));
+    w->stage = calloc(6 * nx + 1, sizeof(double));
     w->x_start = calloc(nx + 1, sizeof(double));
+    w->x_new = calloc(nx + 1, sizeof(double));
+    w->scale = calloc(nx + 1, sizeof(double));
     w->jac = calloc(nx * (nx + (size_t)m->nu) + 1, sizeof(double));
-    w->newton = calloc(n * n + 1, sizeof(double));
-    w->piv = calloc(n + 1, sizeof(int));
-    w->z = calloc(n + 1, sizeof(double));
-    w->r = calloc(n + 1, sizeof(double));
-    w->fz = calloc(n + 1, sizeof(double));
-    w->xs = calloc(nx + 1, sizeof(double));
-    w->terms = calloc(nx + 1, sizeof(double));
+    w->carried = calloc(nx + 1, sizeof(double));
+    w->radau = fcs_radau_new(m->nx);
     w->resolution = fcs_resolution_new(m->nx, m->nq);
-    if (!w->f0 || !w->stage || !w->x_start || !w->jac || !w->newton || !w->piv || !w->z ||
-        !w->r || !w->fz || !w->xs || !w->terms || !w->resolution) {
+    if (!w->f0 || !w->stage || !w->x_start || !w->x_new || !w->scale || !w->jac ||
+        !w->carried || !w->radau || !w->resolution) {
         fcs_solver_free(w);
         return NULL;
     }
@@ -65,19 +57,19 @@ void fcs_solver_free(FcsSolver *w) {
     free(w->f0);
     free(w->stage);
     free(w->x_start);
+    free(w->x_new);
+    free(w->scale);
     free(w->jac);
-    free(w->newton);
-    free(w->piv);
-    free(w->z);
-    free(w->r);
-    free(w->fz);
-    free(w->xs);
-    free(w->terms);
+    free(w->carried);
+    fcs_radau_free(w->radau);
     fcs_resolution_free(w->resolution);
     free(w);
 }
 
-void fcs_solver_reset(FcsSolver *w) { fcs_resolution_reset(w->resolution); }
+void fcs_solver_reset(FcsSolver *w) {
+    fcs_resolution_reset(w->resolution);
+    memset(w->carried, 0, ((size_t)w->nx + 1) * sizeof(double));
+}
 
 /* R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24: RK4 applied to y' = lambda y, z = dt lambda. */
 static void rk4_amplification(double re, double im, double *r_re, double *r_im) {
@@ -113,8 +105,8 @@ static const FcsMethod solver_methods[2] = {
     {"radau_iia", FCS_SOLVER_RADAU_IIA, radau_amplification, 1.0},
 };
 
-/* One RK4 sub-step; k1 = rhs(x) is already in w->stage. */
-static void rk4_step(FcsSolver *w, const FcsPlant *plant, double *x, double dt) {
+/* One RK4 step from x (k1 = rhs(x) already in w->stage) into w->x_new. */
+static void rk4_step(FcsSolver *w, const FcsPlant *plant, const double *x, double dt) {
     const int nx = w->nx;
     double *k1 = w->stage, *k2 = k1 + nx, *k3 = k2 + nx, *k4 = k3 + nx, *xt = k4 + nx;
     int i;
@@ -124,167 +116,202 @@ static void rk4_step(FcsSolver *w, const FcsPlant *plant, double *x, double dt) 
     fcs_plant_rhs(plant, xt, k3);
     for (i = 0; i < nx; i++) xt[i] = x[i] + dt * k3[i];
     fcs_plant_rhs(plant, xt, k4);
-    for (i = 0; i < nx; i++) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    for (i = 0; i < nx; i++)
+        w->x_new[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }
 
-/* Radau IIA Butcher matrix A[3 a + b], 3 stages; nodes c = ((4 - sqrt 6)/10, (4 + sqrt 6)/10, 1). */
-static void radau_matrix(double A[9]) {
-    const double s6 = sqrt(6.0);
-    A[0] = (88.0 - 7.0 * s6) / 360.0;
-    A[1] = (296.0 - 169.0 * s6) / 1800.0;
-    A[2] = (-2.0 + 3.0 * s6) / 225.0;
-    A[3] = (296.0 + 169.0 * s6) / 1800.0;
-    A[4] = (88.0 + 7.0 * s6) / 360.0;
-    A[5] = (-2.0 - 3.0 * s6) / 225.0;
-    A[6] = (16.0 - s6) / 36.0;
-    A[7] = (16.0 + s6) / 36.0;
-    A[8] = 1.0 / 9.0;
+/* Scaled RMS norm of RK4's embedded order-3 estimate dt/6 (k4 - k5), k5 = rhs(x_new) (which
+ * then starts the next step: the pair is first-same-as-last). */
+static double rk4_error(FcsSolver *w, const FcsPlant *plant, double dt) {
+    const int nx = w->nx;
+    const double *k4 = w->stage + 3 * nx;
+    double *k5 = w->stage + 5 * nx, sum = 0.0;
+    int i;
+    fcs_plant_rhs(plant, w->x_new, k5);
+    for (i = 0; i < nx; i++) {
+        const double e = dt / 6.0 * (k4[i] - k5[i]) / w->scale[i];
+        sum += e * e;
+    }
+    sum = sqrt(sum / (double)nx);
+    return isfinite(sum) ? sum : HUGE_VAL;
 }
 
-/* Why a Newton solve failed: a phrase and the value it refers to. */
-typedef struct {
-    const char *what;
-    double value;
-} NewtonFailure;
-
-static int failed(NewtonFailure *f, const char *what, double value) {
-    f->what = what;
-    f->value = value;
-    return 0;
-}
-
-/* Factor I - dt (A (x) J) with J = d rhs / d x at x into w->newton; 1 on success. */
-static int newton_matrix(FcsSolver *w, const FcsPlant *plant, const double *x,
-                         const double A[9], double dt, NewtonFailure *f) {
-    const int nx = w->nx, n = 3 * nx;
-    int a, b, i, j;
+/* J = d rhs / d x at x, into w->jac. */
+static void jacobian(FcsSolver *w, const FcsPlant *plant, const double *x) {
     fcs_plant_jac_rhs(plant, x, w->jac);
-    for (i = 0; i < nx * nx; i++)
-        if (!isfinite(w->jac[i]))
-            return failed(f, "the Jacobian d rhs / d x has a non-finite entry", w->jac[i]);
-    for (b = 0; b < 3; b++) {
-        for (j = 0; j < nx; j++) {
-            double *col = w->newton + (long)(b * nx + j) * n;
-            const double *jcol = w->jac + (long)j * nx;
-            for (a = 0; a < 3; a++)
-                for (i = 0; i < nx; i++) col[a * nx + i] = -dt * A[3 * a + b] * jcol[i];
-            col[b * nx + j] += 1.0;
-        }
-    }
-    if ((i = fcs_lu_factor(w->newton, n, w->piv)) != 0)
-        return failed(f, "the Newton matrix I - h (A x J) is singular at column", (double)i);
-    return 1;
 }
 
-/* Solve Z = dt (A (x) I) F(x + Z) for the stage increments by simplified Newton with the
- * factors in w->newton, then x <- x + Z_2 (the last stage is the end point); 1 on success,
- * leaving x unchanged on failure. */
-static int newton(FcsSolver *w, const FcsPlant *plant, double *x, const double A[9], double dt,
-                  NewtonFailure *f) {
-    const int nx = w->nx, n = 3 * nx;
-    double previous = HUGE_VAL;
-    int a, i, j, it;
-    for (i = 0; i < nx; i++) w->terms[i] = 0.0;
-    for (j = 0; j < nx; j++)
-        for (i = 0; i < nx; i++) w->terms[i] += dt * fabs(w->jac[i + (long)j * nx] * x[j]);
-    memset(w->z, 0, (size_t)n * sizeof(double));
-    for (it = 1; it <= NEWTON_MAX_ITER; it++) {
-        double norm = 0.0;
-        if (it == 1) {  /* Z = 0: the three stages are at x */
-            fcs_plant_rhs(plant, x, w->fz);
-            memcpy(w->fz + nx, w->fz, (size_t)nx * sizeof(double));
-            memcpy(w->fz + 2 * nx, w->fz, (size_t)nx * sizeof(double));
-        } else {
-            for (a = 0; a < 3; a++) {
-                for (i = 0; i < nx; i++) w->xs[i] = x[i] + w->z[a * nx + i];
-                fcs_plant_rhs(plant, w->xs, w->fz + a * nx);
-            }
-        }
-        for (a = 0; a < 3; a++) {
-            for (i = 0; i < nx; i++) {
-                double *r = w->r + a * nx + i;
-                *r = -w->z[a * nx + i] + dt * (A[3 * a] * w->fz[i] + A[3 * a + 1] * w->fz[nx + i]
-                                               + A[3 * a + 2] * w->fz[2 * nx + i]);
-                if (!isfinite(*r))
-                    return failed(f, "the right-hand side is not finite at a stage, stage "
-                                  "equation residual", *r);
-            }
-        }
-        fcs_lu_solve(w->newton, n, w->piv, w->r);
-        for (i = 0; i < n; i++) w->z[i] += w->r[i];
-        for (a = 0; a < 3; a++) {
-            for (i = 0; i < nx; i++) {
-                const double scale = fabs(x[i]) + fabs(w->z[a * nx + i]) + w->terms[i] + DBL_MIN;
-                const double e = fabs(w->r[a * nx + i]) / scale;
-                if (!(e <= norm)) norm = e;  /* also propagates NaN */
-            }
-        }
-        if (norm <= NEWTON_TOL) {
-            for (i = 0; i < nx; i++) x[i] += w->z[2 * nx + i];
+/* One Radau IIA step from x (f0 = rhs(x)) into w->x_new.  *jac_at_x is 1 when w->jac is the
+ * Jacobian at x, *factored when the Radau factors belong to w->jac and dt: a failure with a
+ * stale Jacobian is retried once with the Jacobian at x. */
+static int radau_step(FcsSolver *w, const FcsPlant *plant, const double *x, const double *f0,
+                      double dt, int *jac_at_x, int *factored, int *iterations,
+                      FcsNewtonFailure *f) {
+    for (;;) {
+        if (!*factored) *factored = fcs_radau_factor(w->radau, w->jac, dt, f);
+        if (*factored &&
+            fcs_radau_solve(w->radau, plant, x, f0, w->jac, w->x_new, iterations, f))
             return 1;
-        }
-        if (!(norm < previous))
-            return failed(f, it == 1 ? "the first increment is not finite"
-                                     : "the iteration diverges: scaled increment", norm);
-        previous = norm;
+        if (*jac_at_x) return 0;
+        jacobian(w, plant, x);
+        *jac_at_x = 1;
+        *factored = 0;
     }
-    return failed(f, "no convergence in " FCS_XSTR(NEWTON_MAX_ITER) " iterations, last scaled "
-                  "increment", previous);
 }
 
-/* One Radau IIA sub-step.  *factored is 1 when w->newton holds the factors of an earlier
- * sub-step of this doStep: Newton tries that (stale) Jacobian first, and on failure again with
- * the Jacobian at this sub-step's start; only a failure with a fresh Jacobian is an error. */
-static FcsStatus radau_step(FcsSolver *w, const FcsPlant *plant, double *x, const double A[9],
-                            double t, double dt, long sub, long n_sub, int *factored,
-                            const FcsLogger *log) {
-    NewtonFailure f = {"", 0.0};
-    if (*factored && newton(w, plant, x, A, dt, &f)) return FCS_OK;
-    *factored = newton_matrix(w, plant, x, A, dt, &f);
-    if (*factored && newton(w, plant, x, A, dt, &f)) return FCS_OK;
-    fcs_logf(log, FCS_ERROR, FCS_CATEGORY_ERROR,
-             "solver.method = 1 (radau_iia): Newton iteration failed in sub-step %ld of %ld of "
-             "the doStep from t = %.17g s (sub-step %g s): %s (%g); reduce solver.step",
-             sub + 1, n_sub, t, dt, f.what, f.value);
-    return FCS_ERROR;
-}
-
-FcsStatus fcs_solver_advance(FcsSolver *w, const FcsPlant *plant,
-                             const FcsSolverSettings *settings, double *x, double t, double h,
-                             const FcsLogger *log) {
+/* Fixed steps: n = ceil(h / max_step) equal sub-steps, checked by fcs_resolution. */
+static FcsStatus advance_fixed(FcsSolver *w, const FcsPlant *plant,
+                               const FcsSolverSettings *settings, double *x, double t,
+                               double h, const FcsLogger *log) {
     const int radau = settings->method == FCS_SOLVER_RADAU_IIA;
+    const size_t bytes = (size_t)w->nx * sizeof(double);
     long n = (long)ceil(h / settings->max_step * (1.0 - 1e-12)), s;
-    int factored = 0;
-    double A[9], dt;
+    int jac_at_x = 0, factored = 0, iterations;
+    FcsNewtonFailure f = {"", 0.0};
     FcsStatus advice;
+    double dt;
     if (n < 1) n = 1;
     dt = h / (double)n;
     fcs_plant_rhs(plant, x, w->f0);
     advice = fcs_resolution_check(w->resolution, plant, x, w->f0, t, dt, settings->max_step,
                                   &solver_methods[radau], settings->strict, log);
-    if (!radau) {
-        for (s = 0; s < n; s++) {
-            if (s == 0) memcpy(w->stage, w->f0, (size_t)w->nx * sizeof(double));
-            else fcs_plant_rhs(plant, x, w->stage);
-            rk4_step(w, plant, x, dt);
-        }
-        return advice;
+    memcpy(w->x_start, x, bytes);
+    if (radau) {  /* the Jacobian at the doStep's start serves its sub-steps */
+        jacobian(w, plant, x);
+        jac_at_x = 1;
     }
-    radau_matrix(A);
-    memcpy(w->x_start, x, (size_t)w->nx * sizeof(double));
     for (s = 0; s < n; s++) {
-        if (radau_step(w, plant, x, A, t, dt, s, n, &factored, log) != FCS_OK) {
-            memcpy(x, w->x_start, (size_t)w->nx * sizeof(double));
+        if (s == 0) memcpy(w->stage, w->f0, bytes);
+        else fcs_plant_rhs(plant, x, w->stage);
+        if (!radau) {
+            rk4_step(w, plant, x, dt);
+        } else if (!radau_step(w, plant, x, w->stage, dt, &jac_at_x, &factored, &iterations,
+                               &f)) {
+            memcpy(x, w->x_start, bytes);
+            fcs_logf(log, FCS_ERROR, FCS_CATEGORY_ERROR,
+                     "solver.method = 1 (radau_iia): Newton iteration failed in sub-step %ld of "
+                     "%ld of the doStep from t = %.17g s (sub-step %g s): %s (%g); reduce "
+                     "solver.step", s + 1, n, t, dt, f.what, f.value);
             return FCS_ERROR;
         }
+        memcpy(x, w->x_new, bytes);
+        jac_at_x = 0;
     }
     return advice;
 }
 
-size_t fcs_solver_saved_count(const FcsModel *m) { return fcs_resolution_saved_count(m->nx); }
+/* Adaptive steps of at most max_step, chosen by the embedded error estimate. */
+static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
+                                  const FcsSolverSettings *settings, double *x, double t,
+                                  double h, const FcsLogger *log) {
+    const int radau = settings->method == FCS_SOLVER_RADAU_IIA, nx = w->nx;
+    const size_t bytes = (size_t)nx * sizeof(double);
+    double *next = w->carried, *peak = w->carried + 1;
+    double done = 0.0, dt = *next > 0.0 ? *next : settings->max_step;
+    int jac_at_x = 0, factored = 0, have_jac = 0, fresh = *next == 0.0, rejected = 0, i;
+    long steps = 0;
+    FcsNewtonFailure f = {"", 0.0};
+    memcpy(w->x_start, x, bytes);
+    fcs_plant_rhs(plant, x, w->f0);
+    while (done < h) {
+        const double remaining = h - done, planned = dt < settings->max_step ? dt
+                                                                             : settings->max_step;
+        const int last = planned >= remaining * (1.0 - 1e-12);
+        const double step = last ? remaining : planned;
+        double err, quot, fac = 0.9;
+        int iterations = 0;
+        if (step < MIN_STEP_FRACTION * h) {
+            memcpy(x, w->x_start, bytes);
+            fcs_logf(log, FCS_ERROR, FCS_CATEGORY_ERROR,
+                     "solver.method = %d (%s): the step size fell to %g s at t = %.17g s in the "
+                     "doStep from t = %.17g s (step %ld): the error estimate does not meet "
+                     "solver.tolerance = %g%s%s", radau, solver_methods[radau].name, step,
+                     t + done, t, steps + 1, settings->tolerance,
+                     *f.what ? "; last Newton failure: " : "", f.what);
+            return FCS_ERROR;
+        }
+        if (radau) {
+            if (!have_jac) {
+                jacobian(w, plant, x);
+                have_jac = jac_at_x = 1;
+                factored = 0;
+            }
+            if (step != fcs_radau_step_size(w->radau)) factored = 0;
+            if (!radau_step(w, plant, x, w->f0, step, &jac_at_x, &factored, &iterations, &f)) {
+                dt = 0.5 * step;
+                rejected = 1;
+                factored = 0;
+                continue;
+            }
+            fac = 0.9 * (2 * 10 + 1) / (double)(iterations + 2 * 10);
+        } else {
+            memcpy(w->stage, w->f0, bytes);
+            rk4_step(w, plant, x, step);
+        }
+        for (i = 0; i < nx; i++) {
+            double size = fabs(x[i]) > fabs(w->x_new[i]) ? fabs(x[i]) : fabs(w->x_new[i]);
+            if (peak[i] > size) size = peak[i];
+            w->scale[i] = settings->tolerance * (size + SCALE_FLOOR);
+        }
+        err = radau ? fcs_radau_error(w->radau, plant, x, w->f0, w->scale, fresh || rejected)
+                    : rk4_error(w, plant, step);
+        quot = pow(err, 0.25) / fac;
+        if (quot < 0.125) quot = 0.125;
+        if (quot > 5.0) quot = 5.0;
+        steps++;
+        if (err <= 1.0) {
+            const double proposal = step / quot;
+            memcpy(x, w->x_new, bytes);
+            for (i = 0; i < nx; i++)
+                if (fabs(x[i]) > peak[i]) peak[i] = fabs(x[i]);
+            if (radau) fcs_plant_rhs(plant, x, w->f0);
+            else memcpy(w->f0, w->stage + 5 * nx, bytes);
+            done = last ? h : done + step;
+            jac_at_x = 0;
+            fresh = 0;
+            if (last && step < planned) {
+                dt = planned;  /* the step was cut to end the doStep: keep the plan */
+            } else if (rejected && proposal > step) {
+                dt = step;  /* no increase right after a rejection (RADAU5) */
+            } else if (radau && proposal >= step && proposal <= 1.2 * step) {
+                dt = step;  /* keep the factors */
+            } else {
+                dt = proposal;
+            }
+            rejected = 0;
+        } else {
+            dt = step / quot;
+            rejected = 1;
+            if (radau && !jac_at_x) {  /* reject: a Jacobian at this point (RADAU5) */
+                jacobian(w, plant, x);
+                jac_at_x = 1;
+                factored = 0;
+            }
+        }
+    }
+    *next = dt;
+    return FCS_OK;
+}
 
-void fcs_solver_save(const FcsSolver *w, double *out) { fcs_resolution_save(w->resolution, out); }
+FcsStatus fcs_solver_advance(FcsSolver *w, const FcsPlant *plant,
+                             const FcsSolverSettings *settings, double *x, double t, double h,
+                             const FcsLogger *log) {
+    if (settings->tolerance > 0.0) return advance_adaptive(w, plant, settings, x, t, h, log);
+    return advance_fixed(w, plant, settings, x, t, h, log);
+}
+
+size_t fcs_solver_saved_count(const FcsModel *m) {
+    return fcs_resolution_saved_count(m->nx) + (size_t)m->nx + 1;
+}
+
+void fcs_solver_save(const FcsSolver *w, double *out) {
+    fcs_resolution_save(w->resolution, out);
+    memcpy(out + fcs_resolution_saved_count(w->nx), w->carried,
+           ((size_t)w->nx + 1) * sizeof(double));
+}
 
 void fcs_solver_restore(FcsSolver *w, const double *in) {
     fcs_resolution_restore(w->resolution, in);
+    memcpy(w->carried, in + fcs_resolution_saved_count(w->nx),
+           ((size_t)w->nx + 1) * sizeof(double));
 }

@@ -29,7 +29,8 @@ enum { FCS_SOLVER_RK4 = 0, FCS_SOLVER_RADAU_IIA = 1 };
 /* The runtime parameters a step reads (their values in the instance). */
 typedef struct {
     double method;     /* solver.method: an FCS_SOLVER_* code (checked at initialization) */
-    double max_step;   /* solver.step [s] > 0 */
+    double max_step;   /* solver.step [s] > 0: the sub-step bound */
+    double tolerance;  /* solver.tolerance >= 0: 0 fixed sub-steps, else adaptive steps */
     int strict;        /* 1: advisories are FCS_WARNING */
 } FcsSolverSettings;
 
