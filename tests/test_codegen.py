@@ -104,7 +104,7 @@ def test_table_is_in_the_value_reference_order_of_the_model(model, table):
     names = [v[1] for v in table["var"]]
     assert [int(v[0]) for v in table["var"]] == list(range(len(names)))
     expected = (["time"] + [p.name for p in model.parameters]
-                + ["solver.step", "solver.method", "strict"]
+                + ["solver.step", "solver.method", "strict", "solver.tolerance"]
                 + ["u", "delta1", "delta2"] + [o.signal.name for o in model.outputs]
                 + [f"state.{s}" for s in ("q", "qm", "q_dot", "qm_dot")]
                 + [f"der(state.{s})" for s in ("q", "qm", "q_dot", "qm_dot")])
@@ -145,6 +145,9 @@ def test_causality_variability_starts_and_bounds(model, table):
                                      "solver.method one of 0 (rk4), 1 (radau_iia)")
     assert rows["strict"] == (PARAMETER, FIXED, 0.0, 0.0, 1.0, 1, 0, 0,
                               "strict one of 0 (off), 1 (on)")
+    # a plant that declares no tolerance keeps fixed sub-steps
+    assert rows["solver.tolerance"] == (PARAMETER, FIXED, 0.0, 0.0, math.inf, 0, 0, 0,
+                                        "solver.tolerance >= 0")
     for name in ("u", "delta1", "delta2"):
         assert rows[name][:2] == (INPUT, CONTINUOUS)
     for name in ("q", "lie.b_q", "lie.det_A"):

@@ -158,11 +158,11 @@ def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled") -> Plant
         b.output("current", i, "A", "armature current")
     b.limit("tip_deflection", tip, -0.1 * l, 0.1 * l, "warning",
             "beyond the small-deflection range |w(l)| <= 0.1 l of the linear beam model")
+    # adaptive steps (solver.tolerance, docs/solvers.md) of at most the fixed step that gives
     # 1e-6 relative accuracy against scipy Radau with N = 2 (docs/plants/flexible_link.md);
-    # for more modes the step shrinks with the highest modal frequency, ∝ (λ_2 / λ_N)²
-    scale = min(1.0, float(clamped_free_roots(2)[1] / mi["lam"][-1]) ** 2)
+    # with solver.tolerance = 0 (fixed sub-steps) more modes need solver.step ∝ (λ_2 / λ_N)²
     if drive == "voltage":   # stiff: L/R = 0.69 µs, RK4 would need > 1000 sub-steps
-        b.solver = {"method": "radau_iia", "step": 5e-4 * scale}
+        b.solver = {"method": "radau_iia", "step": 5e-4, "tolerance": 1e-6}
     else:
-        b.solver = {"method": "rk4", "step": 1.25e-4 * scale}
+        b.solver = {"method": "rk4", "step": 1.25e-4, "tolerance": 1e-6}
     return b.derive()

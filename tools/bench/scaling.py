@@ -9,7 +9,9 @@ Three tables, each with ratios against a baseline measured in the same run:
   output's max |FMU − ref| / max |ref| against scipy Radau (rtol 1e-10) of the same equations with
   the same held inputs (tests/zoh.py). The ratio column is µs/doStep over the 2-mode link's.
 * **instances**: N = 1, 10, 100 instances of the 2-mode link in one process, all stepped each
-  2 ms; the ratio is the time of N over N × the time of one.
+  2 ms, as ``FmuUnit``s (each extracts and loads its own copy of the FMU's library) and as N
+  instances of one loaded library (fmpy's FMU2Slave); the ratio is the time of N over N × the
+  time of one, per kind.
 
 ``--set NAME=VALUE`` sets an FMU parameter on every instance (e.g. ``solver.tolerance=0`` for
 the fixed-step solver). Inputs: V = 6 sign(sin 2.5t + 0.3) cos t, τ_d = 2e-3 sin 3t, held over
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 from pathlib import Path
 import sys
 import tempfile
@@ -101,7 +104,8 @@ def size_row(label: str, plant_id: str, options: dict, steps: int, repeat: int,
         finally:
             unit.close()
     ref = radau_outputs(model, inputs, names, HOLD, atol=1e-14)
-    err = relative_errors(ys, ref)
+    moving = np.abs(ref).max(axis=0) > 0  # an output that stays 0 has no relative error
+    err = np.where(moving, relative_errors(ys, np.where(moving, ref, 1.0)), 0.0)
     worst = int(np.argmax(err))
     row.update(label=label, nx=model.nx, method=model.solver["method"],
                step=model.solver["step"], us=1e6 * best / steps, error=float(err[worst]),
@@ -109,7 +113,45 @@ def size_row(label: str, plant_id: str, options: dict, steps: int, repeat: int,
     return row
 
 
+def shared_library_seconds(path: Path, n: int, inputs: np.ndarray, settings: dict) -> float:
+    """CPU seconds for n instances of one extracted FMU (one loaded library, its code shared)
+    stepped through fmpy's FMU2Slave, set inputs / doStep / get every output per step."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(path))
+    folder = extract(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    ins = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    outs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    fmus = [FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"i{k}")
+            for k in range(n)]
+    try:
+        for fmu in fmus:
+            fmu.instantiate()
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            if settings:
+                fmu.setReal([vr[k] for k in settings], list(settings.values()))
+            fmu.exitInitializationMode()
+        rows = [list(map(float, u)) for u in inputs]
+        t0 = time.process_time()
+        for k, u in enumerate(rows):
+            for fmu in fmus:
+                fmu.setReal(ins, u)
+                fmu.doStep(k * DT, DT)
+                fmu.getReal(outs)
+        return time.process_time() - t0
+    finally:
+        for fmu in fmus:
+            fmu.terminate()
+            fmu.freeInstance()
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def instances_rows(counts: list[int], steps: int, repeat: int, settings: dict) -> list[dict]:
+    """µs per 2 ms step of all n instances: FmuUnit (each unit extracts and loads its own copy
+    of the FMU) and n instances of one loaded library (fmpy)."""
     with tempfile.TemporaryDirectory(prefix="scaling-") as tmp:
         path, _ = build_timed("flexible_link", {}, Path(tmp))
         inputs = inputs_for("flexible_link", 2, steps)
@@ -121,7 +163,9 @@ def instances_rows(counts: list[int], steps: int, repeat: int, settings: dict) -
             finally:
                 for unit in units:
                     unit.close()
-            rows.append({"n": n, "us": 1e6 * best / steps})
+            shared = min(shared_library_seconds(path, n, inputs, settings)
+                         for _ in range(repeat))
+            rows.append({"n": n, "us": 1e6 * best / steps, "shared_us": 1e6 * shared / steps})
     return rows
 
 
@@ -167,12 +211,17 @@ def main() -> None:
               f"{r['advisories']}")
     if args.instances:
         rows = instances_rows(args.instances, steps, args.repeat, settings)
-        one = next((r["us"] for r in rows if r["n"] == 1), rows[0]["us"] / rows[0]["n"])
-        print(f"\ninstances of flexible_link (2 modes) in one process, {steps} steps each")
-        print(f"{'N':>4s} {'us/step (all N)':>16s} {'us/instance':>12s} {'ratio to N x one':>17s}")
+        one = next(r for r in rows if r["n"] == 1) if any(r["n"] == 1 for r in rows) else None
+        print(f"\ninstances of flexible_link (2 modes) in one process, {steps} steps each: "
+              "FmuUnit (one extracted copy per unit) | fmpy, one library for all")
+        print(f"{'N':>4s} {'us/step':>10s} {'us/inst':>8s} {'ratio':>6s} | {'us/step':>10s} "
+              f"{'us/inst':>8s} {'ratio':>6s}   (ratio: time of N / (N x time of 1))")
         for r in rows:
-            print(f"{r['n']:4d} {r['us']:16.1f} {r['us'] / r['n']:12.2f} "
-                  f"{r['us'] / (r['n'] * one):17.2f}")
+            ratio = (f"{r['us'] / (r['n'] * one['us']):6.2f}" if one else f"{'':6s}")
+            shared = (f"{r['shared_us'] / (r['n'] * one['shared_us']):6.2f}" if one
+                      else f"{'':6s}")
+            print(f"{r['n']:4d} {r['us']:10.1f} {r['us'] / r['n']:8.2f} {ratio} | "
+                  f"{r['shared_us']:10.1f} {r['shared_us'] / r['n']:8.2f} {shared}")
 
 
 if __name__ == "__main__":
