@@ -86,9 +86,37 @@ def modal_integrals(n: int) -> dict[str, np.ndarray]:
             "Phi": (phi * wq) @ phi.T, "K": (phi2 * wq) @ phi2.T}
 
 
-def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled") -> PlantModel:
+def clamped_free_frequencies(n: int, **values: float) -> np.ndarray:
+    """ω_1..ω_n [rad/s] of the clamped-free beam, λ_j² √(EI / (ρA l⁴)), at the default
+    parameters (Table 6.2) or ``values`` of l, w, h, E, rho_A."""
+    p = {"l": 0.7, "w": 0.002, "h": 0.0255, "E": 71e9, "rho_A": 0.1382, **values}
+    EI = p["E"] * p["w"] ** 3 * p["h"] / 12
+    return clamped_free_roots(n) ** 2 * np.sqrt(EI / (p["rho_A"] * p["l"] ** 4))
+
+
+def _static_deflection(b, theta, q, qd, hub_force, mi, static, prm, hub):
+    """Σ_h q_h over the residual modes h: with q_h'' = q_h' = 0 mode h's equation
+    ρA l² s_h θ'' + (EI / l³) K_hh q_h = 0 gives q_h = −ρA l⁵ s_h θ'' / (EI K_hh), θ'' the hub's
+    acceleration of the dynamic model (its mass matrix, which is constant, and forces)."""
+    l, EI, rhoA, J_m, B = prm
+    if hub == "imposed":
+        theta_dd = (hub_force - B * theta.vel) / J_m
+    else:
+        qdot = ca.vertcat(theta.vel, qd)
+        M = ca.hessian(b.T, qdot)[0]
+        forces = (ca.vertcat(hub_force, ca.SX.zeros(q.numel()))
+                  - ca.gradient(b.D, qdot) - ca.gradient(b.V, ca.vertcat(theta.pos, q)))
+        theta_dd = ca.solve(M, forces)[0]
+    gain = sum(float(mi["s"][h] / mi["K"][h, h]) for h in static)
+    return -rhoA * l**5 * gain * theta_dd / EI
+
+
+def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled",
+          static_above: float | None = None) -> PlantModel:
     """Derive the plant with ``modes`` assumed modes (1..MAX_MODES), ``drive`` in DRIVES and
-    ``hub`` in HUBS (see the module docstring)."""
+    ``hub`` in HUBS (see the module docstring). ``static_above`` [rad/s]: the modes whose
+    clamped-free frequency at the default parameters exceeds it are kept quasi-statically
+    (static residualization, docs/plants/flexible_link.md) instead of as coordinates."""
     if isinstance(modes, bool) or not isinstance(modes, int) or not 1 <= modes <= MAX_MODES:
         raise ValueError(f"flexible_link: modes must be an integer in 1..{MAX_MODES}, "
                          f"got {modes!r}")
@@ -96,7 +124,17 @@ def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled") -> Plant
         raise ValueError(f"flexible_link: drive must be one of {DRIVES}, got {drive!r}")
     if hub not in HUBS:
         raise ValueError(f"flexible_link: hub must be one of {HUBS}, got {hub!r}")
-    mi = modal_integrals(modes)
+    dynamic = modes if static_above is None else int(np.sum(
+        clamped_free_frequencies(modes) <= float(static_above)))
+    if dynamic < 1:
+        raise ValueError(f"flexible_link: static_above = {static_above!r} rad/s keeps no mode "
+                         f"dynamic; the first clamped-free mode is at "
+                         f"{clamped_free_frequencies(1)[0]:.4g} rad/s")
+    all_modes = modal_integrals(modes)
+    static = range(dynamic, modes)
+    modes = dynamic
+    mi = {"I2": all_modes["I2"], "lam": all_modes["lam"][:modes], "s": all_modes["s"][:modes],
+          "Phi": all_modes["Phi"][:modes, :modes], "K": all_modes["K"][:modes, :modes]}
     b = PlantBuilder("flexible_link", DESCRIPTION)
     l = b.parameter("l", 0.7, "m", "link length (Table 6.2)", positive=True)
     w = b.parameter("w", 0.002, "m", "cross-section width, the bending direction (Table 6.2)",
@@ -146,6 +184,9 @@ def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled") -> Plant
     b.Q = ca.vertcat(hub_torque + tau_d, ca.SX.zeros(modes))
 
     tip = ca.sum1(q)  # φ_j(l) = 1
+    if static:  # residual modes at their quasi-static deflection under the hub's acceleration
+        tip += _static_deflection(b, theta, q, qd, hub_torque + tau_d, all_modes, static,
+                                  (l, EI, rhoA, J_m, B), hub)
     b.output("theta", theta.pos, "rad", "hub angle")
     b.output("theta_dot", theta.vel, "rad/s", "hub angular velocity")
     b.output("tip_deflection", tip, "m", "elastic tip deflection w(l)")

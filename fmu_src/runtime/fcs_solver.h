@@ -1,18 +1,20 @@
-/* Fixed-step solvers of the embedded plant: x(t) -> x(t + h) with inputs held constant.
+/* Solvers of the embedded plant: x(t) -> x(t + h) with inputs held constant.
  *
- * Each doStep takes ceil(h / solver.step) equal sub-steps of the method chosen by the runtime
- * parameter solver.method (codes FCS_SOLVER_*, named in fmu_src/export/codegen.SOLVER_METHODS):
- *   FCS_SOLVER_RK4        classical explicit Runge-Kutta, order 4, 4 rhs evaluations per sub-step;
- *   FCS_SOLVER_RADAU_IIA  implicit Radau IIA, 3 stages, order 5, L-stable and stiffly accurate:
- *                         simplified Newton on the 3 nx stage equations with a dense LU
- *                         (fcs_linalg.h) of I - h (A (x) J), J the generated Jacobian at the
- *                         start of the doStep, refreshed at a sub-step where it fails.
- * Before the sub-steps, the step-resolution check (fcs_resolution.h) tests the sub-step against
- * the current dynamics and logs an advisory when it does not resolve them.
- * A Newton iteration that diverges or does not converge is FCS_ERROR with a message naming the
- * sub-step; the state is then left at the start of the doStep.  Nothing the trajectory depends
- * on is carried from one doStep to the next: the solver's work memory is scratch, except the
- * resolution check's warm start (kept in FMU states so that its reports repeat too).
+ * Methods, by the runtime parameter solver.method (codes FCS_SOLVER_*, named in
+ * fmu_src/export/codegen.SOLVER_METHODS):
+ *   FCS_SOLVER_RK4        classical explicit Runge-Kutta, order 4, 4 rhs evaluations per step,
+ *                         with an embedded order-3 pair (first same as last) for adaptive steps;
+ *   FCS_SOLVER_RADAU_IIA  implicit Radau IIA, 3 stages, order 5, L-stable and stiffly accurate
+ *                         (fcs_radau.h: transformed Newton, Hairer-Wanner error estimate), J the
+ *                         generated Jacobian at the start of the doStep, refreshed at a step
+ *                         where Newton fails.
+ * solver.tolerance = 0: each doStep takes ceil(h / solver.step) equal sub-steps, and the
+ * step-resolution check (fcs_resolution.h) tests the sub-step against the current dynamics
+ * first, logging an advisory when it does not resolve them; a Newton failure is FCS_ERROR
+ * naming the sub-step.  solver.tolerance > 0: steps of at most solver.step chosen by the error
+ * estimate (docs/solvers.md); a step below 1e-10 h is FCS_ERROR.  On FCS_ERROR the state is
+ * left at the start of the doStep.  Carried from one doStep to the next, in FMU states: the
+ * resolution check's warm start, and the adaptive step size and each state's peak |x_i|.
  *
  * The solver sees the plant only through FcsPlant (fcs_plant.h) and reports through an
  * FcsLogger (fcs_log.h): it does not know the FMU instance. */
@@ -42,7 +44,7 @@ void fcs_solver_free(FcsSolver *solver);
 /* Forgets what the resolution check carried over (at initialization). */
 void fcs_solver_reset(FcsSolver *solver);
 
-/* Advance x (nx) from time t over h seconds in ceil(h / max_step) equal sub-steps; x is left
+/* Advance x (nx) from time t over h seconds (fixed or adaptive steps, by settings); x is left
  * unchanged on FCS_ERROR.  FCS_WARNING only for a strict advisory. */
 FcsStatus fcs_solver_advance(FcsSolver *solver, const FcsPlant *plant,
                              const FcsSolverSettings *settings, double *x, double t, double h,
