@@ -116,11 +116,11 @@ def flexible_link_inputs(n_steps):
 @pytest.mark.parametrize("drive", ["voltage", "torque"])
 def test_six_mode_flexible_link_at_the_default_tolerance_matches_scipy(tmp_path, drive,
                                                                        fresh_fmu_cache):
-    """6 modes (the 6th near 1.8e3 rad/s), default solver (Radau IIA or RK4 with
+    """6 modes (the 6th near 1.8e3 rad/s), default solver (Radau IIA with
     solver.tolerance = 1e-6): every output within 1e-6 of its range of scipy Radau
     (rtol 1e-10) over 1 s."""
     model = load_plant("flexible_link", modes=6, drive=drive)
-    assert model.solver["tolerance"] == 1e-6
+    assert model.solver == {"method": "radau_iia", "step": 5e-4, "tolerance": 1e-6}
     fmu = build_fmu(model, tmp_path / "fl6.fmu")
     inputs = flexible_link_inputs(500)
     if drive == "torque":

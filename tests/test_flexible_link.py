@@ -241,3 +241,31 @@ def test_pid_example_reproduces_the_thesis_response_time(tmp_path):
     crossings = tl[k] - yl[k] * (tl[k + 1] - tl[k]) / (yl[k + 1] - yl[k])
     w = np.pi * (len(crossings) - 1) / (crossings[-1] - crossings[0])
     assert w == pytest.approx(21.2, rel=0.01)             # rings at the clamped-free mode
+
+
+# --- modal reduction (static residualization) ---------------------------------------------------
+def test_static_residualization_gives_the_cantilever_deflection_under_hub_acceleration():
+    """At rest with current i (imposed hub: θ'' = K i / J_m), the residual modes 2..10 hold the
+    quasi-static tip deflection; with mode 1's own static share they give the closed-form tip
+    deflection of a cantilever under the d'Alembert load −ρA x θ'' (linearly increasing to the
+    tip): w(l) = −11 ρA θ'' l⁵ / (120 EI)."""
+    model = load_plant("flexible_link", modes=10, hub="imposed", static_above=25.0)
+    assert model.nq == 2  # theta and q1 dynamic: ω_1 = 21.2 rad/s, ω_2 = 133 rad/s
+    p = TABLE
+    EI = p["E"] * p["w"] ** 3 * p["h"] / 12
+    x = np.zeros(model.nx)
+    x[model.state_names.index("i")] = 1.0
+    names = [o.signal.name for o in model.outputs]
+    y = np.array(model.function("h")(x, model.parameter_values)).ravel()
+    theta_dd = p["K"] * 1.0 / p["J_m"]
+    mi = modal_integrals(1)
+    mode1 = -p["rho_A"] * p["l"] ** 5 * mi["s"][0] / mi["K"][0, 0] * theta_dd / EI
+    closed = -11 / 120 * p["rho_A"] * theta_dd * p["l"] ** 5 / EI
+    assert y[names.index("tip_deflection")] + mode1 == pytest.approx(closed, rel=2e-4)
+
+
+def test_static_residualization_is_refused_for_the_torque_drive_and_all_static():
+    with pytest.raises(ValueError, match="static_above needs drive = 'voltage'"):
+        load_plant("flexible_link", modes=4, drive="torque", static_above=200.0)
+    with pytest.raises(ValueError, match="keeps no mode dynamic"):
+        load_plant("flexible_link", modes=4, static_above=10.0)

@@ -97,7 +97,8 @@ def clamped_free_frequencies(n: int, **values: float) -> np.ndarray:
 def _static_deflection(b, theta, q, qd, hub_force, mi, static, prm, hub):
     """Σ_h q_h over the residual modes h: with q_h'' = q_h' = 0 mode h's equation
     ρA l² s_h θ'' + (EI / l³) K_hh q_h = 0 gives q_h = −ρA l⁵ s_h θ'' / (EI K_hh), θ'' the hub's
-    acceleration of the dynamic model (its mass matrix, which is constant, and forces)."""
+    acceleration of the dynamic model (its mass matrix, which is constant, and forces) under
+    the motor torque ``hub_force`` (τ_d is left out: outputs depend on the state only)."""
     l, EI, rhoA, J_m, B = prm
     if hub == "imposed":
         theta_dd = (hub_force - B * theta.vel) / J_m
@@ -185,7 +186,11 @@ def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled",
 
     tip = ca.sum1(q)  # φ_j(l) = 1
     if static:  # residual modes at their quasi-static deflection under the hub's acceleration
-        tip += _static_deflection(b, theta, q, qd, hub_torque + tau_d, all_modes, static,
+        if drive != "voltage":
+            raise ValueError("flexible_link: static_above needs drive = 'voltage' (the static "
+                             "deflection follows the hub torque, a state only there: outputs "
+                             "are functions of the state)")
+        tip += _static_deflection(b, theta, q, qd, hub_torque, all_modes, static,
                                   (l, EI, rhoA, J_m, B), hub)
     b.output("theta", theta.pos, "rad", "hub angle")
     b.output("theta_dot", theta.vel, "rad/s", "hub angular velocity")
@@ -202,8 +207,7 @@ def build(modes: int = 2, drive: str = "voltage", hub: str = "coupled",
     # adaptive steps (solver.tolerance, docs/solvers.md) of at most the fixed step that gives
     # 1e-6 relative accuracy against scipy Radau with N = 2 (docs/plants/flexible_link.md);
     # with solver.tolerance = 0 (fixed sub-steps) more modes need solver.step ∝ (λ_2 / λ_N)²
-    if drive == "voltage":   # stiff: L/R = 0.69 µs, RK4 would need > 1000 sub-steps
-        b.solver = {"method": "radau_iia", "step": 5e-4, "tolerance": 1e-6}
-    else:
-        b.solver = {"method": "rk4", "step": 1.25e-4, "tolerance": 1e-6}
+    # (voltage drive: stiff, L/R = 0.69 µs, RK4 would need > 1000 sub-steps; torque drive: RK4's
+    # order-3 estimate gives 2e-5 with 6 modes at this tolerance, Radau's 1e-6)
+    b.solver = {"method": "radau_iia", "step": 5e-4, "tolerance": 1e-6}
     return b.derive()

@@ -8,7 +8,7 @@ same held inputs as tools/bench/scaling.py), then µs per 2 ms doStep of each FM
 default solver (best of ``--repeat``), ratio to the full model's in the same run.
 
     .venv/bin/python tools/bench/modal_reduction.py [--modes 6] [--above 1571 800 400 200]
-                                                    [--seconds 2] [--repeat 3] [--drive voltage]
+                                                    [--seconds 2] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -47,18 +47,15 @@ def main() -> None:
                     help="static_above frequencies [rad/s]")
     ap.add_argument("--seconds", type=float, default=2.0)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--drive", default="voltage")
     args = ap.parse_args()
     steps = int(round(args.seconds / DT))
     inputs = scaling.inputs_for("flexible_link", 2, steps)
-    if args.drive == "torque":
-        inputs[:, 0] *= 2e-3
     omega = clamped_free_frequencies(args.modes)
     print(f"flexible_link, {args.modes} modes (clamped-free rad/s: "
-          f"{', '.join(f'{w:.0f}' for w in omega)}), drive {args.drive}, {args.seconds:g} s")
+          f"{', '.join(f'{w:.0f}' for w in omega)}), voltage drive, {args.seconds:g} s")
     with tempfile.TemporaryDirectory(prefix="modal-") as tmp:
         tmp = Path(tmp)
-        base = {"modes": args.modes, "drive": args.drive}
+        base = {"modes": args.modes}
         full, full_us, _ = tip_and_cost(base, inputs, args.repeat, tmp)
         scale = np.abs(full).max()
         print(f"{'variant':34s} {'dynamic':>7s} {'tip error':>10s} {'us/step':>8s} {'ratio':>6s}")
