@@ -132,14 +132,17 @@ def documentation_html(model: PlantModel, fmi_version: int, token: str) -> str:
         _variables_table(variables, lambda v: v.causality == "local"),
         "<h2>Solver</h2>",
         f"<p>Co-simulation: embedded <code>{_e(model.solver.get('method'))}</code> solver "
-        f"(plant settings {_e(model.solver)}). Each doStep of length h takes "
-        "ceil(h / <code>solver.step</code>) equal sub-steps with the inputs held constant "
-        f"over the step; <code>solver.step</code> = {_e(step)} s by default and may be set "
-        "before initialization. The communication step of the default experiment is "
-        f"{DEFAULT_STEP:g} s; any other step is fine. At each doStep the FMU checks that the "
-        "sub-step resolves the current dynamics (the dominant eigenvalue of the Jacobian "
-        "against the method's accuracy region) and logs an advisory naming the mode's states "
-        "and the <code>solver.step</code> that would, once per excursion.</p>",
+        f"(plant settings {_e(model.solver)}). With <code>solver.tolerance</code> = 0 each "
+        "doStep of length h takes ceil(h / <code>solver.step</code>) equal sub-steps with the "
+        "inputs held constant over the step; with <code>solver.tolerance</code> &gt; 0 it "
+        "takes steps of at most <code>solver.step</code> chosen by the method's embedded "
+        f"error estimate; <code>solver.step</code> = {_e(step)} s by default, and both may be "
+        "set before initialization. The communication step of the default experiment is "
+        f"{DEFAULT_STEP:g} s; any other step is fine. With fixed sub-steps the FMU checks at "
+        "each doStep that the sub-step resolves the current dynamics (the dominant eigenvalue "
+        "of the Jacobian against the method's accuracy region) and logs an advisory naming "
+        "the mode's states and the <code>solver.step</code> that would, once per "
+        "excursion.</p>",
         "<p>Model exchange: the importer integrates x' with its own solver; "
         "<code>der(state.*)</code> are the right-hand side, directional derivatives come from "
         "the generated Jacobians d[x'; y]/d[x; u] (knowns: states and inputs).</p>",
