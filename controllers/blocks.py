@@ -70,6 +70,32 @@ def weighted_average(strengths, consequents, epsilon: float = 1e-12):
     return ca.dot(w, c) / (ca.sum1(w) + epsilon)
 
 
+def _normalized_exp(d2) -> ca.SX:
+    """exp(−d2_l) / Σ_m exp(−d2_m), computed as exp(−(d2_l − min d2)) / Σ …: the same ratio
+    without the 0/0 of plain exp far outside the universe."""
+    d2 = ca.vertcat(d2)
+    smallest = d2[0]
+    for i in range(1, d2.numel()):
+        smallest = ca.fmin(smallest, d2[i])
+    mu = ca.exp(-(d2 - smallest))
+    return mu / ca.sum1(mu)
+
+
+def gaussian_basis(x, centers, widths) -> ca.SX:
+    """Normalized fuzzy basis of one input, [octarm_mfvsc] eq. (52)–(53): ζ_l(x) =
+    μ_l(x) / Σ_m μ_m(x), μ_l(x) = exp(−((x − α_l)/δ_l)²) (note: no factor 2, unlike
+    :func:`gaussian`); shape (L,)."""
+    return _normalized_exp(ca.vertcat(*[((x - a) / w) ** 2 for a, w in zip(centers, widths)]))
+
+
+def gaussian_grid_basis(x1, centers1, widths1, x2, centers2, widths2) -> ca.SX:
+    """Normalized product basis of two inputs on the full rule grid (eq. 52): rule
+    (l1, l2) = μ_l1(x1) μ_l2(x2) / Σ μ μ, row major (l = l1·L2 + l2); shape (L1·L2,)."""
+    return _normalized_exp(ca.vertcat(*[((x1 - a) / v) ** 2 + ((x2 - c) / w) ** 2
+                                        for a, v in zip(centers1, widths1)
+                                        for c, w in zip(centers2, widths2)]))
+
+
 # --- radial basis function networks -----------------------------------------------------------
 def rbf(z, centers, width) -> ca.SX:
     """Gaussian basis h_j(z) = exp(−‖z − c_j‖² / (2 b²)) for the columns c_j of ``centers``

@@ -51,7 +51,8 @@ class PlantTerms:
     Every tunable plant parameter P becomes the controller parameter ``plant.P`` (its nominal
     value as the default, its unit and bounds); the start-value parameters of the plant enter
     as their nominal constants. Methods return SX expressions: ``M(q)`` (nq, nq), ``c(q, qd)``,
-    ``G(q)``, ``D(q, qd)`` (∂D/∂q'), ``f(x)``, ``g(x)`` (nx, nu), ``rhs(x, u, d)``, ``h(x)``.
+    ``G(q)``, ``D(q, qd)`` (∂D/∂q'), ``input_matrix(q)`` (nq, nu), ``f(x)``, ``g(x)`` (nx, nu),
+    ``rhs(x, u, d)``, ``h(x)``.
     """
 
     def __init__(self, b, model: PlantModel):
@@ -98,6 +99,13 @@ class PlantTerms:
 
     def D(self, q, qd) -> ca.SX:
         return self._call("D", self._x(q, qd))
+
+    def input_matrix(self, q) -> ca.SX:
+        """∂Q/∂u (nq, nu): the generalized forces per unit of each plant input (Q is affine in
+        u, so this is exact)."""
+        u = ca.SX.sym("u", self.model.u.numel())
+        d = ca.SX.zeros(self.model.d.numel())
+        return ca.jacobian(self._call("Q", self._x(q), u, d), u)
 
     def f(self, x) -> ca.SX:
         return self._call("f", ca.vertcat(x))
