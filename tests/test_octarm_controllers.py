@@ -1,0 +1,102 @@
+"""The [octarm_mfvsc] controllers as built (controllers/actuator_mapping.py, pd.py, pd_flc.py,
+mfvsc.py) against the independent references of tests/octarm_reference.py: the actuator
+mapping against the hand back-substitution, each law's default values against the rules of
+tests/octarm_design.py, and each compiled controller in the co-simulation (plant FMU, RK4 at
+0.5 ms, 2 ms communication step) against the 2 ms sampled-data reference (scipy DOP853,
+rtol 1e-11) over the step of examples/continuum_mfvsc.toml."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cosim
+from cosim.core.scenario import parse_scenario, read_toml
+from cosim.recording.reader import read_arrays
+from octarm_design import (H, START, STEP, controllers, fuzzy_gain_design, pd_gains,
+                           pdflc_gamma, reference, switching_gain)
+from octarm_model import COORDINATES, ArmModel, plant_values
+from octarm_reference import sampled_loop
+from test_octarm_dynamics import actuator_forces_by_hand
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = ROOT / "examples" / "continuum_mfvsc.toml"
+FORCES = ("F11", "F21", "F12", "F22", "F13", "F23")
+rng = np.random.default_rng(11)
+
+
+def unit_defaults(type_name: str) -> dict:
+    from cosim.core.registry import unit_type
+    return {p.name: p.default for p in unit_type(type_name).params}
+
+
+def test_the_actuator_mapping_inverts_the_input_matrix_by_hand():
+    from controllers.actuator_mapping import ActuatorMapping
+    unit = ActuatorMapping("map")
+    unit.reset(0.0, H)
+    assert unit.outputs == FORCES
+    coords = [p for p in unit.inputs if not p.startswith("Q_")]
+    for _ in range(20):
+        q = np.r_[rng.uniform(0.15, 0.45, 3), rng.uniform(-2.5, 2.5, 3)]
+        Q = rng.normal(size=6) * [10, 10, 10, 1, 1, 1]
+        u = [*Q, *(q[COORDINATES.index(c)] for c in coords)]
+        np.testing.assert_allclose(unit.output(0.0, u), actuator_forces_by_hand(q, Q, 0.08),
+                                   rtol=1e-12, atol=1e-12)
+
+
+def test_the_default_values_are_the_documented_rules():
+    values = plant_values()
+    kp, kv = pd_gains(values)
+    K = switching_gain(values)
+    fz = fuzzy_gain_design(K)
+    lam = np.log(9.0) / 0.9
+    expected = {
+        "pd": {"kp": kp, "kv": kv},
+        "mfvsc": {"lam": lam, "ks": lam, "K": K, "phi": 2 * K * H, "s_range": fz["s_range"],
+                  "theta_max": fz["theta_max"], "gamma": fz["gamma"][0]},
+        "pd_flc": {"kp": kp, "kv": kv, "lam": lam, "gamma": pdflc_gamma(values),
+                   "q_centre": START + STEP / 2, "scale": np.abs(STEP)},
+    }
+    for type_name, rules in expected.items():
+        defaults = unit_defaults(type_name)
+        for name, value in rules.items():
+            np.testing.assert_allclose(defaults[name], value, rtol=1e-9,
+                                       err_msg=f"{type_name}.{name}")
+
+
+def closed_loop(tmp_path, controller: dict, stop_time: float, name: str = "run"):
+    """The base scenario with unit ``ctl`` replaced by ``controller``; samples (t, q, tau)."""
+    data, text = read_toml(BASE)
+    data["units"]["ctl"] = controller
+    data["run"] = {**data["run"], "stop_time": stop_time}
+    result = cosim.run(parse_scenario(BASE, data, text), output=tmp_path / f"{name}.mcap")
+    assert result.status == "completed", result.reason
+    rec = read_arrays(tmp_path / f"{name}.mcap")
+    q = np.column_stack([rec["plant"][c] for c in COORDINATES])
+    tau = np.column_stack([rec["map"][f] for f in FORCES])
+    return rec["plant"]["t"], q, tau
+
+
+def reference_run(name: str, stop_time: float):
+    values = plant_values()
+    model = ArmModel(values)
+    return sampled_loop(model, controllers(model, values)[name], reference(),
+                        np.r_[START, np.zeros(6)], stop_time)
+
+
+@pytest.mark.parametrize("name, unit", [
+    ("pd", {"type": "pd"}),
+    ("mfvsc_sat", {"type": "mfvsc", "parameters": {"switching": "sat"}}),
+    ("mfvsc_fuzzy", {"type": "mfvsc", "parameters": {"switching": "fuzzy"}}),
+    ("pd_flc", {"type": "pd_flc"}),
+])
+def test_the_compiled_controller_follows_the_sampled_reference(tmp_path, name, unit):
+    """1 s (the hold and 0.5 s of the step): the co-simulation's q against the reference's, to
+    the plant FMU's RK4 error; relative to each coordinate's step."""
+    t, q, tau = closed_loop(tmp_path, unit, 1.0)
+    ref = reference_run(name, 1.0)
+    np.testing.assert_allclose(t, ref.t, atol=1e-9)
+    err = np.abs(q - ref.q).max(axis=0) / np.abs(STEP)
+    assert err.max() < 1e-4, dict(zip(COORDINATES, err))
+    scale = np.abs(ref.tau).max(axis=0)
+    assert (np.abs(tau - ref.tau).max(axis=0) / scale).max() < 1e-3
