@@ -64,10 +64,14 @@ def test_the_default_values_are_the_documented_rules():
                                        err_msg=f"{type_name}.{name}")
 
 
-def closed_loop(tmp_path, controller: dict, stop_time: float, name: str = "run"):
-    """The base scenario with unit ``ctl`` replaced by ``controller``; samples (t, q, tau)."""
+def closed_loop(tmp_path, controller: dict, stop_time: float, name: str = "run",
+                plant_parameters: dict | None = None):
+    """The base scenario with unit ``ctl`` replaced by ``controller`` (and the plant's
+    ``plant_parameters``, e.g. deviations); samples (t, q, tau)."""
     data, text = read_toml(BASE)
     data["units"]["ctl"] = controller
+    if plant_parameters:
+        data["units"]["plant"]["parameters"] = plant_parameters
     data["run"] = {**data["run"], "stop_time": stop_time}
     result = cosim.run(parse_scenario(BASE, data, text), output=tmp_path / f"{name}.mcap")
     assert result.status == "completed", result.reason
@@ -100,3 +104,39 @@ def test_the_compiled_controller_follows_the_sampled_reference(tmp_path, name, u
     assert err.max() < 1e-4, dict(zip(COORDINATES, err))
     scale = np.abs(ref.tau).max(axis=0)
     assert (np.abs(tau - ref.tau).max(axis=0) / scale).max() < 1e-3
+
+
+def total_variation_rate(t, tau, after: float) -> float:
+    """Σ over the six forces of Σ_k |τ_{k+1} − τ_k| / duration, t ≥ after [N/s]."""
+    keep = t >= after - 1e-9
+    return float(np.abs(np.diff(tau[keep], axis=0)).sum() / (t[keep][-1] - t[keep][0]))
+
+
+def test_the_tracking_claims_hold_on_a_shortened_run(tmp_path):
+    """experiments/octarm_mfvsc_tracking.toml's rows at 2.5 s: the fuzzy MFVSC's rise time
+    (θ1, masses +20 %) within 20 % of the published 0.9 s; its chattering < 1 % of the sign
+    law's (t ≥ 1.5 s); the PD oscillates on s1 and s3 (over its own value at 2.5 s) by more
+    than 1 percentage point above the MFVSC."""
+    from cosim.analysis.metrics import step_response
+    from octarm_design import deltas
+    uncertain = {f"plant.{k}": v for k, v in deltas().items()}
+    runs = {}
+    for name, unit in [("fuzzy", {"type": "mfvsc"}),
+                       ("sign", {"type": "mfvsc", "parameters": {"switching": "sign"}}),
+                       ("pd", {"type": "pd"})]:
+        runs[name] = closed_loop(tmp_path, unit, 2.5, name)
+    t, q, tau = closed_loop(tmp_path, {"type": "mfvsc"}, 2.5, "fuzzy_uncertain",
+                            plant_parameters={k.removeprefix("plant."): v
+                                              for k, v in uncertain.items()})
+    after = t >= 0.5
+    rise = step_response(t[after], q[after, 3], START[3] + STEP[3], START[3])["rise_time"]
+    assert rise == pytest.approx(0.9, rel=0.2)
+    tv = {name: total_variation_rate(r[0], r[2], 1.5) for name, r in runs.items()}
+    assert tv["fuzzy"] < 0.01 * tv["sign"], tv
+
+    def oscillation(run, j):
+        t, q, _ = run
+        y = q[t >= 0.5, j]
+        return 100 * (y.max() - y[-1]) / (y[-1] - START[j])
+    for j in (0, 2):
+        assert oscillation(runs["pd"], j) > oscillation(runs["fuzzy"], j) + 1
