@@ -92,7 +92,6 @@ def reference_run(name: str, stop_time: float):
     ("pd", {"type": "pd"}),
     ("mfvsc_sat", {"type": "mfvsc", "parameters": {"switching": "sat"}}),
     ("mfvsc_fuzzy", {"type": "mfvsc", "parameters": {"switching": "fuzzy"}}),
-    ("pd_flc", {"type": "pd_flc"}),
 ])
 def test_the_compiled_controller_follows_the_sampled_reference(tmp_path, name, unit):
     """1 s (the hold and 0.5 s of the step): the co-simulation's q against the reference's, to
@@ -104,6 +103,55 @@ def test_the_compiled_controller_follows_the_sampled_reference(tmp_path, name, u
     assert err.max() < 1e-4, dict(zip(COORDINATES, err))
     scale = np.abs(ref.tau).max(axis=0)
     assert (np.abs(tau - ref.tau).max(axis=0) / scale).max() < 1e-3
+
+
+def symbolic_law(type_name: str):
+    """The unit's DiscreteSystem at its defaults as CasADi Functions, uncompiled: (G, F, x0)
+    of (x, u) with the parameters at their start values."""
+    import casadi as ca
+    from controllers.compiled import definition
+    from cosim.core.registry import unit_type
+    unit = unit_type(type_name)
+    system = definition(unit.factory, unit_defaults(type_name)).system()
+    p = [prm.value for prm in system.parameters]
+    G = ca.Function("G", [system.x, system.u, system.p, system.t], [system.G])
+    F = ca.Function("F", [system.x, system.u, system.p, system.t], [system.F])
+    x0 = np.array(ca.Function("x0", [system.p], [system.x0])(p)).ravel()
+    return (lambda x, u: np.array(G(x, u, p, 0.0)).ravel(),
+            lambda x, u: np.array(F(x, u, p, 0.0)).ravel(), x0, system)
+
+
+def test_the_pd_flc_law_is_the_references_one_step():
+    """pd_flc's G (outputs) and F (update) against tests/octarm_reference.PDFLC at random
+    states, weights and references: Q and Θ_{k+1} = Θ_k + h Θ'_k, q''_k by the backward
+    difference. (Its compiled C build takes minutes — its Jacobians are large — so the closed
+    loop of the compiled unit is exercised by the experiments, not here.)"""
+    model = ArmModel(plant_values())
+    law = controllers(model)["pd_flc"]
+    G, F, x0, system = symbolic_law("pd_flc")
+    inputs = [s.name for s in system.inputs]
+    states = [s.name for s in system.states]
+    assert np.all(x0 == 0.0)
+    weights = [i for i, name in enumerate(states) if name.startswith("F")]
+    for _ in range(5):
+        q = START + STEP * rng.uniform(-0.5, 1.5, 6)
+        qd, qd_prev = rng.normal(size=6) * np.abs(STEP) * 3, rng.normal(size=6) * np.abs(STEP)
+        ref = (START + STEP, rng.normal(size=6) * np.abs(STEP), rng.normal(size=6) * np.abs(STEP))
+        theta = rng.normal(size=162) * 0.5
+        signals = {**{c: q[j] for j, c in enumerate(COORDINATES)},
+                   **{f"{c}_dot": qd[j] for j, c in enumerate(COORDINATES)},
+                   **{f"ref_{c}.{port}": ref[k][j] for j, c in enumerate(COORDINATES)
+                      for k, port in enumerate(("r", "r_d1", "r_d2"))}}
+        u = np.array([signals[name] for name in inputs])
+        x = np.zeros(len(states))
+        x[weights] = theta          # states ordered F1_s1[1..9], …, F3_theta3[1..9]
+        x[[states.index(f"qd_prev[{j + 1}]") for j in range(6)]] = qd_prev
+        x[states.index("started")] = 1.0
+        Q, zdot = law.law(0.0, q, qd, ref, theta, (qd - qd_prev) / H)
+        outputs = dict(zip((s.name for s in system.outputs), G(x, u)))
+        np.testing.assert_allclose([outputs[f"Q_{c}"] for c in COORDINATES], Q, rtol=1e-10,
+                                   atol=1e-10)
+        np.testing.assert_allclose(F(x, u)[weights], theta + H * zdot, rtol=1e-10, atol=1e-12)
 
 
 def total_variation_rate(t, tau, after: float) -> float:
