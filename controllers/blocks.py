@@ -88,12 +88,12 @@ def gaussian_basis(x, centers, widths) -> ca.SX:
     return _normalized_exp(ca.vertcat(*[((x - a) / w) ** 2 for a, w in zip(centers, widths)]))
 
 
-def gaussian_grid_basis(x1, centers1, widths1, x2, centers2, widths2) -> ca.SX:
-    """Normalized product basis of two inputs on the full rule grid (eq. 52): rule
-    (l1, l2) = μ_l1(x1) μ_l2(x2) / Σ μ μ, row major (l = l1·L2 + l2); shape (L1·L2,)."""
-    return _normalized_exp(ca.vertcat(*[((x1 - a) / v) ** 2 + ((x2 - c) / w) ** 2
-                                        for a, v in zip(centers1, widths1)
-                                        for c, w in zip(centers2, widths2)]))
+def grid_product(basis_a, basis_b) -> ca.SX:
+    """The rule grid of two normalized bases, row major: (a_l1 b_l2) for l = l1·L2 + l2. For
+    product memberships this *is* the normalized product basis of eq. (52):
+    μ_l1 ν_l2 / Σ μ ν = (μ_l1 / Σ μ)(ν_l2 / Σ ν)."""
+    a, b = ca.vertcat(basis_a), ca.vertcat(basis_b)
+    return ca.vertcat(*[a[i] * b[j] for i in range(a.numel()) for j in range(b.numel())])
 
 
 # --- radial basis function networks -----------------------------------------------------------

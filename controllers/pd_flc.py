@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from controllers.blocks import gaussian_grid_basis
+from controllers.blocks import gaussian_basis, grid_product
 from controllers.compiled import SymbolicUnit
 from controllers.generalized import (PLANT, coordinate_inputs, force_outputs, force_unit,
                                      model_force, per_coordinate_outputs)
@@ -77,6 +77,9 @@ class PDFLC(SymbolicUnit):
         started = b.state("started", doc="0 at the first sample, then 1")
         signals = {"qd": x.qd, "qdd_r": qdd_r,
                    "qdd": ca.if_else(started, (x.qd - qd_prev) / b.Ts, 0.0)}
+        # ε(q_j, x_j) = ζ(q_j) ⊗ ζ(x_j) (eq. 52 factorizes); ζ(q_j) is shared by the three
+        zeta_q = [gaussian_basis(x.q[j], [centre[j] + a * scale[j] for a in GRID],
+                                 [scale[j]] * len(GRID)) for j in range(len(names))]
         estimates = []
         for name, key, power in ESTIMATORS:
             F = []
@@ -84,9 +87,9 @@ class PDFLC(SymbolicUnit):
                 weights = b.states(f"{name}_{c}", len(GRID) ** 2, 0.0, force_unit(units[j]),
                                    f"weights of the estimator {name} of {c}")
                 r = lam[j] ** power * scale[j]
-                eps = gaussian_grid_basis(x.q[j], [centre[j] + a * scale[j] for a in GRID],
-                                          [scale[j]] * len(GRID), signals[key][j],
-                                          [a * r for a in GRID], [r] * len(GRID))
+                eps = grid_product(zeta_q[j], gaussian_basis(signals[key][j],
+                                                             [a * r for a in GRID],
+                                                             [r] * len(GRID)))
                 b.update(weights, weights - b.Ts * gamma[j] * S[j] * eps)
                 F.append(ca.dot(weights, eps))
             estimates.append(ca.vertcat(*F))
