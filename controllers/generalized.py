@@ -46,6 +46,21 @@ class Coordinates:
         return self.qd - self.r_d1
 
 
+def per_coordinate(name: str, default, doc: str, unit: str = "", **bounds) -> Param:
+    """A parameter with one value per coordinate (or one value for all)."""
+    return Param(name, "float_or_floats", default, f"{doc} (one value: every coordinate)", unit,
+                 **bounds)
+
+
+def model_inputs(b, derivatives: int = 2):
+    """(PlantTerms of the unit's ``plant`` at its nominal parameters, Coordinates): the
+    model-based laws' model and inputs."""
+    terms = b.plant(b.param("plant"))
+    coords = terms.model.coordinates
+    return terms, coordinate_inputs(b, tuple(c.name for c in coords),
+                                    tuple(c.unit for c in coords), derivatives)
+
+
 def plant_coordinates(plant_id: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(names, units) of the generalized coordinates of plant ``plant_id``."""
     from fmu_src.plants import load_plant

@@ -5,7 +5,7 @@ Per coordinate j (e = q − q_d, eq. 19):
 
     S = ė + λ ∘ e                                               (eq. 28, 63)
     v = q_d'' − λ ∘ ė − k_s ∘ S − K(S)                          (acceleration command)
-    Q = M̂(q) v + ĉ(q, q') + D̂_f(q') + Ĝ(q)                     (equivalent control, eq. 37–38 read)
+    Q = M̂(q) v + ĉ(q, q') + D̂_f(q') + Ĝ(q)         (equivalent control, eq. 37–38 as read)
 
 Q goes to the actuators through actuator_mapping. The switching term K(S), by ``switching``:
 
@@ -22,8 +22,8 @@ Errata of the printed law (docs/controllers/mfvsc.md): eq. (38) imposes Ṡ inst
 q_d'' − λė; eq. (39)/(40) print + K sgn S (unstable with S = ė + λe); eq. (70) drops a dot of
 q̈_r = q̈ − Ṡ; eq. (78) misses S_j on its second term.
 
-Defaults: the rules of docs/controllers/mfvsc.md for ``continuum_robot`` (λ = ln 9 / 0.9 s from
-the published rise time, k_s = λ, K 1.5 × the largest acceleration error of five sources,
+Defaults: the rules of docs/controllers/mfvsc.md for ``continuum_robot`` (λ = ln 9 / 0.9 s
+from the published rise time, k_s = λ, K 1.5 × the largest acceleration error of five sources,
 φ = 2 K Ts, s_range = 4 Ts·1.82583·K, θ_max = 2 K, γ placing the adaptation's pole at −λ).
 """
 
@@ -35,8 +35,8 @@ import casadi as ca
 
 from controllers.blocks import gaussian_basis, sat, saturate
 from controllers.compiled import SymbolicUnit
-from controllers.generalized import (PLANT, coordinate_inputs, force_outputs, model_force,
-                                     per_coordinate_outputs)
+from controllers.generalized import (PLANT, force_outputs, model_force, model_inputs,
+                                     per_coordinate, per_coordinate_outputs)
 from cosim.core.params import Param
 from cosim.core.registry import register
 
@@ -56,27 +56,26 @@ S_RANGE = (0.035822813664282, 0.010341430430456, 0.085545334008273, 0.0065294382
 GAMMA = 768.77416103743
 
 
-def _per(name, default, doc, unit="", **bounds):
-    return Param(name, "float_or_floats", default, f"{doc} (one value: every coordinate)", unit,
-                 **bounds)
-
 
 @register("mfvsc", role="controller", params=(
     PLANT,
     Param("switching", "str", "fuzzy", "switching term: 'sign' K sgn S (eq. 39), 'sat' "
           "K sat(S/phi), 'fuzzy' the adapted fuzzy gain (eq. 73-78)", choices=SWITCHING),
-    _per("lam", LAMBDA, "sliding-surface slope lambda per coordinate", "1/s", lower=0.0,
-         lower_open=True),
-    _per("ks", LAMBDA, "damping k_s of S (the -lambda S of eq. 68)", "1/s", lower=0.0),
-    _per("K", K_DEFAULT, "switching gain K [m/s2 on lengths, rad/s2 on angles]; scale of "
-         "theta(0) for 'fuzzy'", lower=0.0),
-    _per("phi", PHI, "boundary layer phi of 'sat' [m/s | rad/s]", lower=0.0, lower_open=True),
-    _per("s_range", S_RANGE, "universe of S of 'fuzzy': rule centres s_range (-1, -1/2, 0, "
-         "1/2, 1), widths s_range/2 [m/s | rad/s]", lower=0.0, lower_open=True),
-    _per("theta_max", tuple(2 * k for k in K_DEFAULT), "bound |theta| <= theta_max of "
-         "'fuzzy' (projection) [m/s2 | rad/s2]", lower=0.0, lower_open=True),
-    _per("gamma", GAMMA, "adaptation rate gamma of 'fuzzy' (theta' = gamma S zeta(S))",
-         "1/s2", lower=0.0)))
+    per_coordinate("lam", LAMBDA, "sliding-surface slope lambda per coordinate", "1/s",
+                   lower=0.0, lower_open=True),
+    per_coordinate("ks", LAMBDA, "damping k_s of S (the -lambda S of eq. 68)", "1/s",
+                   lower=0.0),
+    per_coordinate("K", K_DEFAULT, "switching gain K [m/s2 on lengths, rad/s2 on angles]; "
+                   "scale of theta(0) for 'fuzzy'", lower=0.0),
+    per_coordinate("phi", PHI, "boundary layer phi of 'sat' [m/s | rad/s]", lower=0.0,
+                   lower_open=True),
+    per_coordinate("s_range", S_RANGE, "universe of S of 'fuzzy': rule centres s_range (-1, "
+                   "-1/2, 0, 1/2, 1), widths s_range/2 [m/s | rad/s]", lower=0.0,
+                   lower_open=True),
+    per_coordinate("theta_max", tuple(2 * k for k in K_DEFAULT), "bound |theta| <= theta_max "
+                   "of 'fuzzy' (projection) [m/s2 | rad/s2]", lower=0.0, lower_open=True),
+    per_coordinate("gamma", GAMMA, "adaptation rate gamma of 'fuzzy' (theta' = gamma S "
+                   "zeta(S))", "1/s2", lower=0.0)))
 class MFVSC(SymbolicUnit):
     """Q = M̂(q)(q_d'' − λė − k_s S − K(S)) + ĉ + D̂_f + Ĝ, S = ė + λe per coordinate; K(S) by
     ``switching``: K sgn S, K sat(S/φ), or the fuzzy gain θᵀζ(S) with θ' = γ S ζ(S) (clipped
@@ -84,10 +83,8 @@ class MFVSC(SymbolicUnit):
     ``Q_c``, the sliding variables ``S_c`` and the switching terms ``K_c``."""
 
     def define(self, b) -> None:
-        terms = b.plant(b.param("plant"))
-        coords = terms.model.coordinates
-        names, units = tuple(c.name for c in coords), tuple(c.unit for c in coords)
-        x = coordinate_inputs(b, names, units)
+        terms, x = model_inputs(b)
+        names = x.names
         lam, ks = b.param("lam", per=names), b.param("ks", per=names)
         e_dot = x.e_dot
         S = e_dot + lam * x.e

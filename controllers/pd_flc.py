@@ -26,11 +26,10 @@ import casadi as ca
 
 from controllers.blocks import gaussian_basis, grid_product
 from controllers.compiled import SymbolicUnit
-from controllers.generalized import (PLANT, coordinate_inputs, force_outputs, force_unit,
-                                     model_force, per_coordinate_outputs)
+from controllers.generalized import (PLANT, force_outputs, force_unit, model_force,
+                                     model_inputs, per_coordinate, per_coordinate_outputs)
 from controllers.mfvsc import LAMBDA
 from controllers.pd import KP, KV
-from cosim.core.params import Param
 from cosim.core.registry import register
 
 GRID = (-1.0, 0.0, 1.0)
@@ -43,20 +42,16 @@ SCALE = (0.02, 0.02, 0.02, 0.3, 0.2, 0.1)
 ESTIMATORS = (("F1", "qd", 1), ("F2", "qdd_r", 2), ("F3", "qdd", 2))
 
 
-def _per(name, default, doc, **bounds):
-    return Param(name, "float_or_floats", default, f"{doc} (one value: every coordinate)",
-                 **bounds)
-
 
 @register("pd_flc", role="controller", params=(
     PLANT,
-    _per("kp", KP, "proportional gains Kp [N/m | N.m/rad]", lower=0.0),
-    _per("kv", KV, "rate gains Kv [N.s/m | N.m.s/rad]", lower=0.0),
-    _per("lam", LAMBDA, "slope lambda of S and of q_r'' [1/s]", lower=0.0),
-    _per("gamma", GAMMA, "adaptation rate gamma of the estimators' weights", lower=0.0),
-    _per("q_centre", Q_CENTRE, "centre of the universe of q [m | rad]"),
-    _per("scale", SCALE, "half-width of the universe of q [m | rad]", lower=0.0,
-         lower_open=True)))
+    per_coordinate("kp", KP, "proportional gains Kp [N/m | N.m/rad]", lower=0.0),
+    per_coordinate("kv", KV, "rate gains Kv [N.s/m | N.m.s/rad]", lower=0.0),
+    per_coordinate("lam", LAMBDA, "slope lambda of S and of q_r'' [1/s]", lower=0.0),
+    per_coordinate("gamma", GAMMA, "adaptation rate gamma of the estimators' weights", lower=0.0),
+    per_coordinate("q_centre", Q_CENTRE, "centre of the universe of q [m | rad]"),
+    per_coordinate("scale", SCALE, "half-width of the universe of q [m | rad]", lower=0.0,
+                   lower_open=True)))
 class PDFLC(SymbolicUnit):
     """Q = M̂ q_r'' + ĉ + D̂_f + Ĝ + F¹(q, q') + F²(q, q_r'') + F³(q, q'') − Kp e − Kv ė,
     F^k_j = Θ^k_jᵀ ε(q_j, x^k_j) adapted by Θ' = −γ S ε. Inputs ``c``, ``c_dot``,
@@ -64,10 +59,8 @@ class PDFLC(SymbolicUnit):
     ``F3_c``."""
 
     def define(self, b) -> None:
-        terms = b.plant(b.param("plant"))
-        coords = terms.model.coordinates
-        names, units = tuple(c.name for c in coords), tuple(c.unit for c in coords)
-        x = coordinate_inputs(b, names, units)
+        terms, x = model_inputs(b)
+        names, units = x.names, x.units
         lam, gamma = b.param("lam", per=names), b.param("gamma", per=names)
         centre, scale = b.param("q_centre", per=names), b.param("scale", per=names)
         e, e_dot = x.e, x.e_dot
