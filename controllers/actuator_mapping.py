@@ -26,7 +26,7 @@ from controllers.generalized import PLANT, force_unit
 from cosim.core.registry import register
 
 
-@register("actuator_mapping", role="actuator", params=(PLANT,))
+@register("actuator_mapping", role="controller", params=(PLANT,))
 class ActuatorMapping(SymbolicUnit):
     """u = B(q)⁻¹ Q: the plant inputs that apply the generalized forces ``Q_<c>`` at the
     measured pose, B = ∂Q/∂u of the plant's model at the nominal parameters ``plant.<P>``."""
