@@ -73,6 +73,32 @@ def weighted_average(strengths, consequents, epsilon: float = 1e-12):
     return ca.dot(w, c) / (ca.sum1(w) + epsilon)
 
 
+def _normalized_exp(d2) -> ca.SX:
+    """exp(−d2_l) / Σ_m exp(−d2_m), computed as exp(−(d2_l − min d2)) / Σ …: the same ratio
+    without the 0/0 of plain exp far outside the universe."""
+    d2 = ca.vertcat(d2)
+    smallest = d2[0]
+    for i in range(1, d2.numel()):
+        smallest = ca.fmin(smallest, d2[i])
+    mu = ca.exp(-(d2 - smallest))
+    return mu / ca.sum1(mu)
+
+
+def gaussian_basis(x, centers, widths) -> ca.SX:
+    """Normalized fuzzy basis of one input, [octarm_mfvsc] eq. (52)–(53): ζ_l(x) =
+    μ_l(x) / Σ_m μ_m(x), μ_l(x) = exp(−((x − α_l)/δ_l)²) (note: no factor 2, unlike
+    :func:`gaussian`); shape (L,)."""
+    return _normalized_exp(ca.vertcat(*[((x - a) / w) ** 2 for a, w in zip(centers, widths)]))
+
+
+def grid_product(basis_a, basis_b) -> ca.SX:
+    """The rule grid of two normalized bases, row major: (a_l1 b_l2) for l = l1·L2 + l2. For
+    product memberships this *is* the normalized product basis of eq. (52):
+    μ_l1 ν_l2 / Σ μ ν = (μ_l1 / Σ μ)(ν_l2 / Σ ν)."""
+    a, b = ca.vertcat(basis_a), ca.vertcat(basis_b)
+    return ca.vertcat(*[a[i] * b[j] for i in range(a.numel()) for j in range(b.numel())])
+
+
 # --- radial basis function networks -----------------------------------------------------------
 def rbf(z, centers, width) -> ca.SX:
     """Gaussian basis h_j(z) = exp(−‖z − c_j‖² / (2 b²)) for the columns c_j of ``centers``
