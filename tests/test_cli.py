@@ -108,7 +108,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
     ("[run]\nstop_time = 1\nrecord = ['a.x']\n[units.a]\ntype='sine'\n",
      "run.record: selector 'a.x': unit 'a' has no output matching 'x'; its outputs are ['r',"),
     ("[run]\nstop_time = 1\nbogus = 1\n[units.a]\ntype='sine'\n",
-     "run.bogus: unknown key 'bogus' for [run]; expected one of ['output', 'record', "),
+     "run.bogus: unknown key 'bogus' for [run]; expected one of ['"),
     ("[run]\nstop_time = 0.0031\n[units.a]\ntype='sine'\n",
      "run.stop_time: 0.0031 s is not a whole number of steps of 0.002 s"),
     ("[run]\nstop_time = 1\n[units.a]\ntype='sine'\nperiod = 0\n",

@@ -86,7 +86,8 @@ def test_statistical_indices_by_hand():
     den = sum((abs(pi - mo) + abs(oi - mo)) ** 2 for oi, pi in zip(o, p))
     assert metrics.index_of_agreement(o, p) == pytest.approx(1 - 10 / den)
     perfect = metrics.indices(o, o)
-    assert perfect == {"FB": 0.0, "NMSE": 0.0, "MG": 1.0, "VG": 1.0, "FAC2": 1.0, "IOA": 1.0}
+    assert perfect == {"FB": 0.0, "NMSE": 0.0, "MG": 1.0, "VG": 1.0, "FAC2": 1.0, "IOA": 1.0,
+                       "UAPC2": 0.0, "MRE": 0.0}
     assert metrics.index_of_agreement(np.ones(3), np.ones(3)) == 1.0
 
 
