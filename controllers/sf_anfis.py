@@ -82,6 +82,18 @@ def regressor(b, initial=0.0):
                         for name in INPUTS])
 
 
+def genes(b):
+    """(ρ, θ, σ), each per joint: the parameters rho, ou_theta, ou_sigma, or with
+    ``gene_inputs`` the input ports rho<l>, theta<l>, sigma<l> (eq. 25's genes, set online)."""
+    if not b.param("gene_inputs"):
+        return (b.param("rho", per=JOINTS), b.param("ou_theta", per=JOINTS),
+                b.param("ou_sigma", per=JOINTS))
+    specs = (("rho", "A^2/rad", "control step"), ("theta", "1/s", "OU reversion rate"),
+             ("sigma", "rad/s^0.5", "OU amplitude"))
+    return tuple(ca.vertcat(*[b.input(f"{name}{j}", unit, f"{doc} of joint {j} (online gene)")
+                              for j in JOINTS]) for name, unit, doc in specs)
+
+
 def setup_inputs(b, mode):
     """Inputs q_l, SP_l, f_l and (identification) the applied current u_l, per joint."""
     q = [b.input(f"q{j}", "rad", f"measured angle of joint {j}") for j in JOINTS]
@@ -112,6 +124,9 @@ def setup_inputs(b, mode):
     Param("Ktg", "float_or_floats", (8.925, 0.87), "torque per ampere at the joint",
           "N.m/A", lower=0.0, lower_open=True),
     Param("u_max", "float", 1.2, "current limit", "A", lower=0.0, lower_open=True),
+    Param("gene_inputs", "bool", False, "take rho_l, theta_l, sigma_l (eq. 25's genes) from the "
+          "inputs rho<l>, theta<l>, sigma<l> (an online tuner: eda_mago_online) instead of "
+          "the parameters rho, ou_theta, ou_sigma"),
     Param("d_min", "float", 0.01, "lower bound of the widths D after each update", lower=0.0,
           lower_open=True),
     SEED))
@@ -131,8 +146,8 @@ class SfAnfis(SymbolicUnit):
 
     def define(self, b) -> None:
         mode, learning = b.param("mode"), b.param("learning")
-        alpha, rho = b.param("alpha", per=JOINTS), b.param("rho", per=JOINTS)
-        theta, sigma = b.param("ou_theta", per=JOINTS), b.param("ou_sigma", per=JOINTS)
+        alpha = b.param("alpha", per=JOINTS)
+        rho, theta, sigma = genes(b)
         ktg, u_max, d_min = b.param("Ktg", per=JOINTS), b.param("u_max"), b.param("d_min")
         q, sp, f, u_in = setup_inputs(b, mode)
         x = regressor(b)
