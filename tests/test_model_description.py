@@ -83,7 +83,7 @@ def test_header_and_interfaces(md, model):
 def test_every_variable_follows_the_fmi_rules(described, model):
     md, initial = described
     names = [v.name for v in md.modelVariables]
-    assert names[0] == "time" and names[-1] == "der(state.qm_dot)" and len(names) == 38
+    assert names[0] == "time" and names[-1] == "der(state.qm_dot)" and len(names) == 39
     assert [v.valueReference for v in md.modelVariables] == list(range(len(names)))
     for v in md.modelVariables:
         initials, needs_start = FMI_RULES[(v.causality, v.variability)]

@@ -62,12 +62,12 @@ def library() -> ctypes.CDLL:
     import fmpy
     from fmu_src import cache
     headers = Path(fmpy.__file__).parent / "c-code"
-    digest = hashlib.sha256(SOURCE.read_bytes())
-    for name in ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3FunctionTypes.h",
-                 "fmi3PlatformTypes.h"):
-        digest.update((headers / name).read_bytes())
-    key = cache.content_key(what="loop", source=digest.hexdigest(), cflags=CFLAGS)
     try:
+        digest = hashlib.sha256(SOURCE.read_bytes())
+        for name in ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3FunctionTypes.h",
+                     "fmi3PlatformTypes.h"):
+            digest.update((headers / name).read_bytes())
+        key = cache.content_key(what="loop", source=digest.hexdigest(), cflags=CFLAGS)
         path = cache.lookup("loops", key, LIBRARY_NAME) or cache.store(
             "loops", key, LIBRARY_NAME, lambda out: _compile(headers, out))
         lib = ctypes.CDLL(str(path))
