@@ -68,5 +68,6 @@ def test_random_signals_never_duplicate_or_drop_a_step(tmp_path, flexible_joint_
         "stop_time = 20000.0", 'stop_time = 20000.0\nrecord = ["plant.q", "pid"]'))
     with ThreadPoolExecutor(PARALLEL) as pool:
         steps = list(pool.map(lambda i: _interrupt(tmp_path, scenario, i), range(RUNS)))
-    # the signals landed all over the run: at its start and after many chunks
-    assert min(steps) < 1000 < max(steps)
+    # the signals landed all over the run: in its first chunk of 1000 steps (the compiled loop
+    # makes those in about a millisecond, so "at its start" is within that chunk) and after many
+    assert min(steps) <= 1000 < max(steps)
