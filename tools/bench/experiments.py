@@ -40,11 +40,16 @@ def _plant_fmu(exp, variant: str) -> Path | None:
 
 
 def _bare_plant_wall(fmu: Path, stop: float, step: float, repeat: int) -> float:
+    """Best wall time of fmpy's simulate_fmu of ``fmu`` alone; nan when the FMU cannot run
+    without its loop (e.g. a plant whose state leaves its range with zero input)."""
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
-        simulate_fmu(str(fmu), stop_time=stop, step_size=step, output_interval=step,
-                     fmi_type="CoSimulation")
+        try:
+            simulate_fmu(str(fmu), stop_time=stop, step_size=step, output_interval=step,
+                         fmi_type="CoSimulation")
+        except Exception:
+            return float("nan")
         best = min(best, time.perf_counter() - t0)
     return best
 
