@@ -64,6 +64,7 @@ class EdaMagoOnline(Unit):
         self.y[:len(GENES)] = self.candidate
         self.y[-1] = 0.0
         self.sse, self.count = 0.0, 0
+        self.window = int(v["window"])  # read once, not per step
 
     def output(self, t: float, u: np.ndarray) -> np.ndarray:
         return self.y
@@ -72,7 +73,7 @@ class EdaMagoOnline(Unit):
         e1, e2 = u[0] - u[1], u[2] - u[3]
         self.sse += e1 * e1 + e2 * e2
         self.count += 1
-        if self.count == self.values["window"]:
+        if self.count == self.window:
             self.core.tell(self.candidate, self.sse)
             self.candidate = self.core.ask()
             self.y[:len(GENES)] = self.candidate
