@@ -298,10 +298,8 @@ class FmuUnit(Unit):
             if self._n_in:
                 if u is not self.input_buffer:
                     self.input_buffer[:] = u
-                if self._set_real(*self._set_args) > 1:
-                    raise self._error(f"setting the inputs at t = {t:.6g} s")
-            if self._get_real(*self._get_args) > 1:
-                raise self._error(f"getting the outputs at t = {t:.6g} s")
+                self._set_inputs(t)
+            self._get_outputs(t)
         return self.y
 
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
@@ -311,15 +309,24 @@ class FmuUnit(Unit):
         if self._n_in and (not self.feedthrough or u is not self.input_buffer):
             if u is not self.input_buffer:
                 self.input_buffer[:] = u
-            if self._set_real(*self._set_args) > 1:
-                raise self._error(f"setting the inputs at t = {t:.6g} s")
+            self._set_inputs(t)
         if dt != self._dt:
             self._dt, self._c_dt = dt, c_double(dt)
             self._prepare_calls()
         self._c_t.value = t
         if self._do_step(*self._step_args) > 1:
             raise self._error(f"doStep at t = {t:.6g} s")
-        if not self.feedthrough and self._get_real(*self._get_args) > 1:
+        if not self.feedthrough:
+            self._get_outputs(t)
+
+    def _set_inputs(self, t: float) -> None:
+        """The input buffer to the FMU's inputs (``t``: for the error message)."""
+        if self._set_real(*self._set_args) > 1:
+            raise self._error(f"setting the inputs at t = {t:.6g} s")
+
+    def _get_outputs(self, t: float) -> None:
+        """The FMU's outputs into ``y`` (``t``: for the error message)."""
+        if self._get_real(*self._get_args) > 1:
             raise self._error(f"getting the outputs at t = {t:.6g} s")
 
     def native(self) -> NativeUnit:
