@@ -256,6 +256,30 @@ def test_directional_derivatives_match_central_differences(plant_fmus, plant, ve
 
 
 @plants
+def test_directional_derivatives_equal_the_symbolic_jacobian_of_the_explicit_equations(
+        plant_fmus, plant):
+    """The FMU's partials (the rhs's from the implicit form M(q) q'' = Q - c - G - D solved in C,
+    the outputs' by forward-mode products) against CasADi's dense Jacobian of the explicit
+    equations x' = rhs(x, u), y = h(x, u) (symbolic M(q)^-1), evaluated by CasADi in Python."""
+    import casadi as ca
+    from fmu_src.export.build import exported_model
+    from fmu_src.plants import load_plant
+
+    fmu, unknowns, knowns = _model_exchange_point(plant_fmus(plant, 2))
+    n = len(knowns)
+    J = np.column_stack([fmu.directional(unknowns, knowns, np.eye(n)[j]) for j in range(n)])
+    model = exported_model(load_plant(plant))
+    u = ca.vertcat(model.u, model.d)
+    jac = ca.Function("explicit_jacobian", [model.x, u, model.p],
+                      [ca.jacobian(ca.vertcat(model.rhs, model.h), ca.vertcat(model.x, u))])
+    ref = np.array(jac(fmu.states(), fmu.get(fmu.d.inputs), model.parameter_values))
+    scale = np.abs(ref).max(axis=1, keepdims=True) + 1e-300
+    worst = np.abs(J - ref) / scale
+    assert worst.max() <= 1e-10, (unknowns[np.argmax(worst.max(axis=1))], worst.max())
+    fmu.free()
+
+
+@plants
 def test_fmi3_co_simulation_in_fmu_unit_equals_fmi2(plant_fmus, plant):
     np.testing.assert_array_equal(trajectory(plant_fmus(plant, 3), 300),
                                   trajectory(plant_fmus(plant, 2), 300))

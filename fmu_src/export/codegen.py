@@ -2,9 +2,17 @@
 
 ``generate(model, directory)`` writes
   ``plant_casadi.c/.h``  the CasADi functions ``plant_rhs``, ``plant_outputs``, ``plant_x0``,
-                         ``plant_limits``, ``plant_jac_rhs``, ``plant_jac_outputs``
-                         (signatures in runtime/fcs_model.h);
+                         ``plant_limits``, ``plant_mass``, ``plant_jac_implicit``,
+                         ``plant_fwd_outputs`` (signatures in runtime/fcs_model.h);
   ``model.c``            the const ``fcs_model`` table: sizes, one FcsVariable per value reference.
+
+Derivatives grow gently with the model: no dense Jacobian of an expression that holds the
+symbolic M(q)⁻¹ is generated. The Jacobian of the right-hand side comes from the implicit form
+of the equations of motion, M(q) q'' = Q − c − G − D: ``plant_jac_implicit`` is the Jacobian of
+φ(x, u, a) = [q'; Q − c − G − D − M(q) a; z'] with the accelerations a held, and the runtime
+(fcs_plant.c) solves the q'' rows with an LU of ``plant_mass``, as d q''/d[x; u] =
+M⁻¹ ∂φ_q''/∂[x; u]. The outputs' derivatives (the Lie outputs hold M⁻¹) are forward-mode
+products ``plant_fwd_outputs`` = (dy/d[x; u]) v, one column per call (fcs_partials.c).
 
 The value-reference layout (time, parameters, runtime parameters, inputs, outputs, states,
 state derivatives) is defined once here, in :func:`variables`, and mirrored by
@@ -129,9 +137,9 @@ def _time_derivative_unit(unit: str) -> str:
 
 def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Function]:
     """The generated functions, arguments as in runtime/fcs_model.h. ``jacobians=False``:
-    the two Jacobian functions return nothing (for an FMU that declares no directional
-    derivatives and has no implicit solver: a discrete-time unit, whose dense Jacobians would
-    only cost code size and compile time; the runtime's Jacobian buffer stays zero)."""
+    the three derivative functions return nothing (for an FMU that declares no directional
+    derivatives and has no implicit solver: a discrete-time unit; the runtime never calls
+    them)."""
     x, p = model.x, model.p
     u_all = ca.vertcat(model.u, model.d)
     lim = model.limits
@@ -139,22 +147,31 @@ def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Funct
                   if lim else ca.SX(0, 1))
     dense = ca.densify  # the runtime reads every output entry: no structural zeros
     xu = ca.vertcat(x, u_all)
+    xdot = ca.SX.sym("xdot", model.nx)  # the rhs at (x, u): its accelerations are held
+    seed = ca.SX.sym("seed", xu.numel())
+    none = ca.SX(0, 1)
     return [
         ca.Function("plant_rhs", [x, u_all, p], [dense(model.rhs)]),
         ca.Function("plant_outputs", [x, u_all, p], [dense(model.h)]),
         ca.Function("plant_x0", [p], [dense(model.x0)]),
         ca.Function("plant_limits", [x, p], [dense(limit_rows)]),
-        # column-major dense Jacobians w.r.t. [x; u]: the implicit solver reads the first nx
-        # columns of jac_rhs; directional derivatives use both
-        ca.Function("plant_jac_rhs", [x, u_all, p],
-                    [dense(_jacobian(model.rhs, xu, jacobians))]),
-        ca.Function("plant_jac_outputs", [x, u_all, p],
-                    [dense(_jacobian(model.h, xu, jacobians))]),
+        ca.Function("plant_mass", [x, u_all, p], [dense(model.M) if jacobians else none]),
+        ca.Function("plant_jac_implicit", [x, u_all, p, xdot],
+                    [dense(ca.jacobian(implicit_rhs(model, xdot), xu)) if jacobians else none]),
+        ca.Function("plant_fwd_outputs", [x, u_all, p, seed],
+                    [dense(ca.jtimes(model.h, xu, seed)) if jacobians else none]),
     ]
 
 
-def _jacobian(expr: ca.SX, wrt: ca.SX, exact: bool) -> ca.SX:
-    return ca.jacobian(expr, wrt) if exact else ca.SX(0, 1)
+def implicit_rhs(model: PlantModel, xdot: ca.SX) -> ca.SX:
+    """φ (nx,) = [q'; Q − c − G − D − M(q) a; z'] with a = xdot[nq:2 nq] (nx,) held: zero at the
+    solution a = q'' of M(q) q'' = Q − c − G − D. Its rows q' and z' are those of the rhs (no
+    M⁻¹ in them), so d xdot / d[x; u] = E⁻¹ ∂φ/∂[x; u] with E = diag(I, M(q), I)."""
+    nq = model.nq
+    a = xdot[nq:2 * nq]
+    accelerations = (model.Q - model.c - model.G - model.dissipation_force
+                     - ca.mtimes(model.M, a))
+    return ca.vertcat(model.rhs[:nq], accelerations, model.rhs[2 * nq:])
 
 
 def _c_string(text: str) -> str:
@@ -219,15 +236,16 @@ static const FcsLimit limit_info[] = {{
     {{plant_outputs, plant_outputs_work}},
     {{plant_x0, plant_x0_work}},
     {{plant_limits, plant_limits_work}},
-    {{plant_jac_rhs, plant_jac_rhs_work}},
-    {{plant_jac_outputs, plant_jac_outputs_work}},
+    {{plant_mass, plant_mass_work}},
+    {{plant_jac_implicit, plant_jac_implicit_work}},
+    {{plant_fwd_outputs, plant_fwd_outputs_work}},
     {"&discrete_info" if discrete else "NULL"},
 }};
 """
 
 
 def write_casadi(functions: list[ca.Function], directory: Path) -> Path:
-    """``plant_casadi.c/.h`` with ``functions`` (runtime/fcs_model.h's six) in ``directory``."""
+    """``plant_casadi.c/.h`` with ``functions`` (runtime/fcs_model.h's seven) in ``directory``."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     cg = ca.CodeGenerator("plant_casadi.c", {"with_header": True, "casadi_real": "double",

@@ -42,12 +42,13 @@ FcsInstance *fcs_instance_new(const char *name, int fmi_version, FcsLogFn log, v
     inst->xdot = calloc((size_t)m->nx + 1, sizeof(double));
     inst->y = calloc((size_t)m->ny + 1, sizeof(double));
     inst->jac = calloc((size_t)(m->nx + m->ny) * (size_t)(m->nx + m->nu) + 1, sizeof(double));
+    inst->seed = calloc((size_t)(m->nx + m->nu) + 1, sizeof(double));
     inst->solver = fcs_solver_new(m);
     inst->lim = calloc(3 * (size_t)m->nlim + 1, sizeof(double));
     inst->limit_active = calloc((size_t)m->nlim + 1, 1);
     plant_ok = inst->values && fcs_plant_init(&inst->plant, m, inst->values);
     if (!inst->name || !inst->values || !inst->x || !inst->xdot || !inst->y || !inst->jac ||
-        !inst->solver || !inst->lim || !inst->limit_active || !plant_ok) {
+        !inst->seed || !inst->solver || !inst->lim || !inst->limit_active || !plant_ok) {
         fcs_instance_free(inst);
         return NULL;
     }
@@ -64,6 +65,7 @@ void fcs_instance_free(FcsInstance *inst) {
     free(inst->xdot);
     free(inst->y);
     free(inst->jac);
+    free(inst->seed);
     fcs_solver_free(inst->solver);
     fcs_plant_release(&inst->plant);
     free(inst->lim);
@@ -194,7 +196,8 @@ FcsStatus fcs_get_real(FcsInstance *inst, const unsigned int *vr, size_t n, doub
 static FcsStatus eval_outputs(FcsInstance *inst) {
     const FcsModel *m = inst->model;
     int i;
-    fcs_plant_eval(&inst->plant, &m->outputs, inst->x, inst->plant.u, inst->plant.p, inst->y);
+    fcs_plant_eval(&inst->plant, &m->outputs, inst->x, inst->plant.u, inst->plant.p, NULL,
+                   inst->y);
     for (i = 0; i < m->ny; i++) {
         if (!isfinite(inst->y[i])) {
             fcs_log(inst, FCS_ERROR, FCS_CATEGORY_ERROR,
@@ -238,7 +241,7 @@ FcsStatus fcs_update_outputs(FcsInstance *inst) {
     }
     if (eval_outputs(inst) > FCS_WARNING) return FCS_ERROR;
     if (m->nlim == 0) return FCS_OK;
-    fcs_plant_eval(&inst->plant, &m->limits, inst->x, inst->plant.p, NULL, inst->lim);
+    fcs_plant_eval(&inst->plant, &m->limits, inst->x, inst->plant.p, NULL, NULL, inst->lim);
     for (i = 0; i < m->nlim; i++) {
         const FcsLimit *L = &m->limit_info[i];
         double v = inst->lim[i], lo = inst->lim[m->nlim + i], hi = inst->lim[2 * m->nlim + i];
@@ -267,7 +270,7 @@ FcsStatus fcs_initialize(FcsInstance *inst) {
             (m->variables[vr].deviation_of && !check_true_value(inst, vr, inst->values[vr])))
             return FCS_ERROR;
     if (m->discrete && fcs_discrete_check(inst) != FCS_OK) return FCS_ERROR;
-    fcs_plant_eval(&inst->plant, &m->x0, inst->plant.p, NULL, NULL, inst->x);
+    fcs_plant_eval(&inst->plant, &m->x0, inst->plant.p, NULL, NULL, NULL, inst->x);
     fcs_solver_reset(inst->solver);
     inst->time = inst->start_time;
     if (m->discrete) return fcs_discrete_enter_sample(inst);

@@ -43,6 +43,7 @@ typedef struct FcsInstance {
     double *xdot;         /* nx: its derivative, for der(state.*) and model exchange */
     double *y;            /* ny: outputs being evaluated, copied to values when all finite */
     double *jac;          /* (nx+ny)*(nx+nu): d[xdot; y]/d[x; u] for directional derivatives */
+    double *seed;         /* nx+nu: zero but for the one column being derived (fcs_partials) */
     int outputs_stale;    /* 1 while x, u or p changed since the outputs were computed */
     FcsPlant plant;       /* the generated functions at this instance's values */
     FcsSolver *solver;    /* the embedded solvers' work memory */

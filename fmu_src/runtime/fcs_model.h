@@ -85,10 +85,12 @@ typedef struct {
     FcsFunction outputs;                /* (x, u, p) -> y */
     FcsFunction x0;                     /* (p) -> x(0) */
     FcsFunction limits;                 /* (x, p) -> [value; lo; hi] rows, 3*nlim */
-    FcsFunction jac_rhs;                /* (x, u, p) -> d xdot / d [x; u], nx x (nx+nu),
-                                           dense, column-major */
-    FcsFunction jac_outputs;            /* (x, u, p) -> d y / d [x; u], ny x (nx+nu), dense,
-                                           column-major */
+    FcsFunction mass;                   /* (x, u, p) -> M(q), nq x nq, dense, column-major */
+    FcsFunction jac_implicit;           /* (x, u, p, xdot) -> d phi / d [x; u], nx x (nx+nu),
+                                           dense, column-major: phi = [q'; Q - c - G - D -
+                                           M(q) a; z'] with a = xdot[nq:2nq] held; the Jacobian
+                                           of the rhs is diag(I, M, I)^-1 of it (fcs_plant.h) */
+    FcsFunction fwd_outputs;            /* (x, u, p, v) -> (d y / d [x; u]) v, ny; v (nx+nu) */
     const FcsDiscrete *discrete;        /* NULL: a continuous-time plant */
 } FcsModel;
 

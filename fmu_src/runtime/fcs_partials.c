@@ -3,17 +3,6 @@
 
 #include <math.h>
 
-/* inst->jac = [d xdot / d [x; u] (nx rows); d y / d [x; u] (ny rows)], each dense and
- * column-major, at the current x, u, p. */
-static void jacobians(FcsInstance *inst) {
-    const FcsModel *m = inst->model;
-    const FcsFunction *fn[2] = {&m->jac_rhs, &m->jac_outputs};
-    double *out[2] = {inst->jac, inst->jac + (size_t)m->nx * (size_t)(m->nx + m->nu)};
-    int k;
-    for (k = 0; k < 2; k++)
-        fcs_plant_eval(&inst->plant, fn[k], inst->x, inst->plant.u, inst->plant.p, out[k]);
-}
-
 /* The Jacobian row of unknown `vr` (a state derivative or an output), or -1 (logged). */
 static int row_of(FcsInstance *inst, unsigned int vr) {
     const FcsModel *m = inst->model;
@@ -40,6 +29,23 @@ static int column_of(FcsInstance *inst, unsigned int vr) {
     return -1;
 }
 
+/* inst->jac = [d xdot / d [x; u] (nx rows); d y / d [x; u] (ny rows)], each dense and
+ * column-major, at the current x, u, p: the first block whole (fcs_plant_jac_rhs), of the
+ * second only the columns of `known` (one forward derivative of the outputs each). */
+static void jacobians(FcsInstance *inst, const unsigned int *known, size_t n_known) {
+    const FcsModel *m = inst->model;
+    double *outputs = inst->jac + (size_t)m->nx * (size_t)(m->nx + m->nu);
+    size_t j;
+    fcs_plant_jac_rhs(&inst->plant, inst->x, inst->jac);
+    for (j = 0; j < n_known; j++) {
+        const int col = column_of(inst, known[j]);
+        inst->seed[col] = 1.0;
+        fcs_plant_eval(&inst->plant, &m->fwd_outputs, inst->x, inst->plant.u, inst->plant.p,
+                       inst->seed, outputs + (size_t)col * (size_t)m->ny);
+        inst->seed[col] = 0.0;
+    }
+}
+
 static double entry(const FcsInstance *inst, int row, int col) {
     const FcsModel *m = inst->model;
     if (row < m->nx) return inst->jac[(size_t)col * (size_t)m->nx + (size_t)row];
@@ -64,7 +70,7 @@ static FcsStatus partials(FcsInstance *inst, int adjoint, const unsigned int *un
         if (row_of(inst, unknown[i]) < 0) return FCS_ERROR;
     for (j = 0; j < n_known; j++)
         if (column_of(inst, known[j]) < 0) return FCS_ERROR;
-    jacobians(inst);
+    jacobians(inst, known, n_known);
     for (i = 0; i < n_out; i++) sensitivity[i] = 0.0;
     for (i = 0; i < n_unknown; i++) {
         const int row = row_of(inst, unknown[i]);

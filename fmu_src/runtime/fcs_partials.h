@@ -1,5 +1,7 @@
 /* Partial derivatives of the state derivatives and outputs with respect to the states and
- * inputs, from the generated Jacobians (FcsModel.jac_rhs, jac_outputs) at the current point. */
+ * inputs at the current point: of the state derivatives from the implicit form
+ * (fcs_plant_jac_rhs), of the outputs by forward-mode products (FcsModel.fwd_outputs), one per
+ * known variable. */
 #ifndef FCS_PARTIALS_H
 #define FCS_PARTIALS_H
 

@@ -1,13 +1,16 @@
 /* Plant function evaluation; see fcs_plant.h. */
 #include "fcs_plant.h"
 
+#include "fcs_linalg.h"
+
+#include <math.h>
 #include <stdlib.h>
 
 /* Largest work sizes over all generated functions. */
 static void work_sizes(const FcsModel *m, fcs_int *sz_arg, fcs_int *sz_res, fcs_int *sz_iw,
                        fcs_int *sz_w) {
-    const FcsFunction *fns[] = {&m->rhs, &m->outputs, &m->x0, &m->limits, &m->jac_rhs,
-                                &m->jac_outputs};
+    const FcsFunction *fns[] = {&m->rhs, &m->outputs, &m->x0, &m->limits, &m->mass,
+                                &m->jac_implicit, &m->fwd_outputs};
     size_t i;
     *sz_arg = *sz_res = *sz_iw = *sz_w = 0;
     for (i = 0; i < sizeof fns / sizeof fns[0]; i++) {
@@ -30,7 +33,11 @@ int fcs_plant_init(FcsPlant *plant, const FcsModel *m, const double *values) {
     plant->res = calloc((size_t)sz_res + 1, sizeof(double *));
     plant->iw = calloc((size_t)sz_iw + 1, sizeof(fcs_int));
     plant->w = calloc((size_t)sz_w + 1, sizeof(double));
-    return plant->arg && plant->res && plant->iw && plant->w;
+    plant->xdot = calloc((size_t)m->nx + 1, sizeof(double));
+    plant->mass = calloc((size_t)m->nq * (size_t)m->nq + 1, sizeof(double));
+    plant->piv = calloc((size_t)m->nq + 1, sizeof(int));
+    return plant->arg && plant->res && plant->iw && plant->w && plant->xdot && plant->mass &&
+           plant->piv;
 }
 
 void fcs_plant_release(FcsPlant *plant) {
@@ -38,6 +45,11 @@ void fcs_plant_release(FcsPlant *plant) {
     free(plant->res);
     free(plant->iw);
     free(plant->w);
+    free(plant->xdot);
+    free(plant->mass);
+    free(plant->piv);
+    plant->xdot = plant->mass = NULL;
+    plant->piv = NULL;
     plant->arg = NULL;
     plant->res = NULL;
     plant->iw = NULL;
@@ -45,18 +57,34 @@ void fcs_plant_release(FcsPlant *plant) {
 }
 
 void fcs_plant_eval(const FcsPlant *plant, const FcsFunction *fn, const double *a0,
-                    const double *a1, const double *a2, double *r0) {
+                    const double *a1, const double *a2, const double *a3, double *r0) {
     plant->arg[0] = a0;
     plant->arg[1] = a1;
     plant->arg[2] = a2;
+    plant->arg[3] = a3;
     plant->res[0] = r0;
     fn->eval(plant->arg, plant->res, plant->iw, plant->w, 0);
 }
 
 void fcs_plant_rhs(const FcsPlant *plant, const double *x, double *xdot) {
-    fcs_plant_eval(plant, &plant->model->rhs, x, plant->u, plant->p, xdot);
+    fcs_plant_eval(plant, &plant->model->rhs, x, plant->u, plant->p, NULL, xdot);
 }
 
-void fcs_plant_jac_rhs(const FcsPlant *plant, const double *x, double *jac) {
-    fcs_plant_eval(plant, &plant->model->jac_rhs, x, plant->u, plant->p, jac);
+int fcs_plant_jac_rhs(const FcsPlant *plant, const double *x, double *jac) {
+    const FcsModel *m = plant->model;
+    const int nx = m->nx, nq = m->nq, cols = m->nx + m->nu;
+    int j, singular;
+    fcs_plant_rhs(plant, x, plant->xdot);
+    fcs_plant_eval(plant, &m->jac_implicit, x, plant->u, plant->p, plant->xdot, jac);
+    fcs_plant_eval(plant, &m->mass, x, plant->u, plant->p, NULL, plant->mass);
+    singular = nq ? fcs_lu_factor(plant->mass, nq, plant->piv) : 0;
+    for (j = 0; j < cols; j++) {  /* the q'' rows: M^-1 d phi / d [x; u], column by column */
+        double *column = jac + (size_t)j * (size_t)nx + (size_t)nq;
+        int i;
+        if (singular)
+            for (i = 0; i < nq; i++) column[i] = NAN;
+        else
+            fcs_lu_solve(plant->mass, nq, plant->piv, column);
+    }
+    return singular;
 }
