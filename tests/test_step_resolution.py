@@ -1,4 +1,5 @@
-"""The embedded solver says when its step does not resolve the dynamics (fcs_resolution.c), and
+"""The embedded solver says when its step does not resolve the dynamics (fixed sub-steps:
+fcs_resolution.c; adaptive RK4: its error estimate's stiffness detection, fcs_stiffness.c), and
 advisory conditions do not stop strict importers.
 
 References are independent of the runtime: the stability functions R(z) = 1 + z b^T (I - zA)^-1 1
@@ -34,6 +35,10 @@ TABLEAUX = {
                             [(16 - S6) / 36, (16 + S6) / 36, 1 / 9]]),
                   np.array([(16 - S6) / 36, (16 + S6) / 36, 1 / 9])),
 }
+STIFF = re.compile(r"solver\.method = 0 \(rk4\): the error estimate holds the step at RK4's "
+                   r"stability limit at t = (\S+) s: steps of (\S+) s \(solver\.step = (\S+) s\) "
+                   r"have h\*\|lambda\| = (\S+), \|lambda\| = (\S+) 1/s \(states ([\w, ]+)\)")
+RK4_REAL_LIMIT = 2.785   # RK4's stability limit on the negative real axis (Hairer & Wanner I)
 ADVISORY = re.compile(r"solver\.method = \d \((\w+)\): the sub-step (\S+) s .* eigenvalue (.+?) "
                       r"1/s \(states ([\w, ]+)\), has h\*\|lambda\| = (\S+) .*solver\.step <= "
                       r"(\S+) s would resolve it")
@@ -165,10 +170,10 @@ TARGET = 2.49986           # rad: K = 1.43e9 N.m/rad, pivot 0.8 um from the chut
 H_VSJ, J_P = 0.09, 0.105   # kg.m2, Table 1
 
 
-def drive_theta_s_to_the_end_of_the_chute(fmu, step: float):
+def drive_theta_s_to_the_end_of_the_chute(fmu, step: float, settings: dict | None = None):
     """theta_s pulled to TARGET by tau_s = 2 (TARGET - theta_s) - 0.05 theta_s' for 2 s,
     tau_p a 1 N.m square wave of period 0.2 s; returns (K per step, advisories)."""
-    unit = FmuUnit("plant", fmu, {"solver.step": step})
+    unit = FmuUnit("plant", fmu, {"solver.step": step, **(settings or {})})
     unit.reset(0.0, DT)
     names = list(unit.outputs)
     iK, its, itsd = names.index("K"), names.index("theta_s"), names.index("theta_s_dot")
@@ -205,6 +210,43 @@ def test_the_vsj_near_the_end_of_its_chute_is_reported_at_steps_that_get_it_wron
     assert K_step[-1] == pytest.approx(K_ref, rel=1e-2)     # 1e-5 s: reported, yet right here
     K_coarse, _ = drive_theta_s_to_the_end_of_the_chute(fmu, 2.5e-4)
     assert K_coarse[-1] < 0.01 * K_ref                      # 2.5e-4 s: reported, and wrong
+
+
+def test_adaptive_rk4_reports_a_stiff_decay_at_its_stability_limit(fmus):
+    """z' = -a z with adaptive steps (tolerance 1e-6, at most H): at a = 1e5 the error estimate
+    holds RK4 near its real-axis limit h a = 2.785, and says so once, with |lambda| = a; at
+    a = 100 the steps are set by accuracy (silent); Radau IIA is not limited (silent)."""
+    adaptive = {"solver.tolerance": 1e-6}
+    found, _ = advisories(fmus["decay", "rk4"], {**adaptive, "a": 1e5}, steps=20)
+    assert len(found) == 1, found
+    m = STIFF.search(found[0])
+    assert m and m[6] == "z" and float(m[3]) == pytest.approx(H), found
+    assert float(m[5]) == pytest.approx(1e5, rel=0.02)
+    assert 0.9 * RK4_REAL_LIMIT <= float(m[4]) <= 1.05 * RK4_REAL_LIMIT
+    assert advisories(fmus["decay", "rk4"], {**adaptive, "a": 100.0}, steps=20)[0] == []
+    assert advisories(fmus["decay", "radau_iia"], {**adaptive, "a": 1e5}, steps=20)[0] == []
+
+
+def test_the_vsj_near_the_end_of_its_chute_with_adaptive_rk4_is_right_and_reported_stiff(
+        plant_fmus):
+    """The case above with adaptive steps (tolerance 1e-6, at most 2.5e-4 s): the error
+    estimate keeps K(2 s) right and reports that it holds RK4 at its stability limit, with
+    |lambda| the spring's frequency between the two inertias at that time (to 2 %); Radau IIA
+    with the same settings is right and silent."""
+    fmu = plant_fmus("variable_stiffness_joint")
+    K_ref = stiffness(TARGET, 1e4, 0.015, 0.006)
+    adaptive = {"solver.tolerance": 1e-6}
+    K, found = drive_theta_s_to_the_end_of_the_chute(fmu, 2.5e-4, adaptive)
+    assert K[-1] == pytest.approx(K_ref, rel=1e-2)
+    assert found
+    for text in found:
+        m = STIFF.search(text)
+        assert m and set(m[6].split(", ")) == {"q", "theta_p"}, text
+        omega = math.sqrt(K[round(float(m[1]) / DT)] * (1 / H_VSJ + 1 / J_P))
+        assert float(m[5]) == pytest.approx(omega, rel=0.02), (text, omega)
+    K, quiet = drive_theta_s_to_the_end_of_the_chute(fmu, 2.5e-4, {**adaptive,
+                                                                    "solver.method": 1})
+    assert quiet == [] and K[-1] == pytest.approx(K_ref, rel=1e-2)
 
 
 @pytest.mark.parametrize("version", FMI_VERSIONS)

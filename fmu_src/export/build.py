@@ -40,11 +40,13 @@ from fmu_src.export.model_description import build_description_xml, model_descri
 
 RUNTIME_DIR = Path(__file__).parents[1] / "runtime"
 RUNTIME_SOURCES = ("fcs_log.c", "fcs_plant.c", "fcs_linalg.c", "fcs_radau.c",
-                   "fcs_resolution.c", "fcs_solver.c", "fcs_instance.c", "fcs_machine.c", "fcs_me.c", "fcs_state.c",
-                   "fcs_partials.c", "fcs_discrete.c")
+                   "fcs_resolution.c", "fcs_stiffness.c", "fcs_solver.c", "fcs_instance.c",
+                   "fcs_machine.c", "fcs_me.c", "fcs_state.c", "fcs_partials.c",
+                   "fcs_discrete.c")
 RUNTIME_HEADERS = ("fcs_model.h", "fcs_log.h", "fcs_plant.h", "fcs_linalg.h", "fcs_radau.h",
-                   "fcs_resolution.h", "fcs_solver.h", "fcs_instance.h", "fcs_machine.h", "fcs_me.h", "fcs_state.h",
-                   "fcs_partials.h", "fcs_discrete.h")
+                   "fcs_resolution.h", "fcs_stiffness.h", "fcs_solver.h", "fcs_instance.h",
+                   "fcs_machine.h", "fcs_me.h", "fcs_state.h", "fcs_partials.h",
+                   "fcs_discrete.h")
 #: The FMI layer of each version, the binary's only exported functions.
 FMI_LAYERS = {2: "fmi2.c", 3: "fmi3.c"}
 #: Binary folders: FMI 2 platform names, FMI 3 platform tuples.

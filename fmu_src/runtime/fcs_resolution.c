@@ -276,14 +276,13 @@ static double needed_step(const FcsMethod *method, Complex lambda, double dt) {
 }
 
 /* "q, theta_p": the coordinates and first-order states whose components dominate the mode
- * (balanced; a coordinate's position and velocity count as one; up to NAMED_STATES of those
- * above 0.3 of the largest, the first 64 considered). */
+ * (balanced; a coordinate's position and velocity count as one; the first 64 considered). */
 static void dominant_states(const FcsResolution *r, const FcsModel *m, char *out, size_t size) {
     const int n = r->nx, nq = r->nq;
     const int count = n - nq < 64 ? n - nq : 64;  /* coordinates, then first-order states */
     const double *v1 = r->ws, *v2 = r->ws + n;  /* J V: spans the mode as V does */
-    double score[64], best = 0.0;
-    int named, i;
+    double score[64];
+    int i;
     for (i = 0; i < count; i++) {
         /* its position (or first-order) component j, for a coordinate also its velocity */
         const int j = i < nq ? i : nq + i, k = i < nq ? nq + i : j;
@@ -292,8 +291,16 @@ static void dominant_states(const FcsResolution *r, const FcsModel *m, char *out
         const double b = r->pair ? hypot(v1[k], v2[k])
                                  : fabs(r->ritz[0] * v1[k] + r->ritz[1] * v2[k]);
         score[i] = fmax(a, b);
-        if (score[i] > best) best = score[i];
     }
+    fcs_resolution_name_states(m, nq, score, count, out, size);
+}
+
+void fcs_resolution_name_states(const FcsModel *m, int nq, double *score, int count, char *out,
+                                size_t size) {
+    double best = 0.0;
+    int named, i;
+    for (i = 0; i < count; i++)
+        if (score[i] > best) best = score[i];
     out[0] = '\0';
     for (named = 0; named < NAMED_STATES; named++) {
         const char *name;

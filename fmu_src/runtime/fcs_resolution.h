@@ -60,6 +60,12 @@ FcsStatus fcs_resolution_check(FcsResolution *r, const FcsPlant *plant, const do
  * last report of this excursion.  An excursion ends only when well inside (hysteresis). */
 int fcs_resolution_excursion(FcsResolution *r, int outside, int well_inside, double needed);
 
+/* "q, theta_p" into out: up to three of the coordinates and first-order states by score
+ * (count entries: coordinate i < nq, then first-order state nq + i of x; a coordinate's score
+ * covers its position and velocity), those at least 0.3 of the largest; score is consumed. */
+void fcs_resolution_name_states(const FcsModel *m, int nq, double *score, int count, char *out,
+                                size_t size);
+
 /* What a snapshot (get/set FMU state) must keep for an identical future: count and copy. */
 size_t fcs_resolution_saved_count(int nx);
 void fcs_resolution_save(const FcsResolution *r, double *out);

@@ -2,6 +2,7 @@
 #include "fcs_solver.h"
 #include "fcs_radau.h"
 #include "fcs_resolution.h"
+#include "fcs_stiffness.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -13,6 +14,8 @@
  * safety factor, within [dt / 5, 8 dt]; a step whose Newton iteration fails is halved. */
 #define SCALE_FLOOR 1e-6
 #define MIN_STEP_FRACTION 1e-10 /* of h: below it the doStep fails */
+/* carried: the next step, what fcs_stiffness.h carries, the peaks (nx) */
+#define CARRIED(nx) ((size_t)(nx) + 1 + FCS_STIFF_CARRIED)
 
 struct FcsSolver {
     int nx, nu;
@@ -25,7 +28,7 @@ struct FcsSolver {
     FcsRadau *radau;
     FcsResolution *resolution;
     /* carried from one doStep to the next (FMU state): the next adaptive step, 0 after
-     * initialization, and the peak |x_i| (nx) */
+     * initialization, RK4's stiffness detection (fcs_stiffness.h) and the peak |x_i| (nx) */
     double *carried;
 };
 
@@ -41,7 +44,7 @@ FcsSolver *fcs_solver_new(const FcsModel *m) {
     w->x_new = calloc(nx + 1, sizeof(double));
     w->scale = calloc(nx + 1, sizeof(double));
     w->jac = calloc(nx * (nx + (size_t)m->nu) + 1, sizeof(double));
-    w->carried = calloc(nx + 1, sizeof(double));
+    w->carried = calloc(CARRIED(nx), sizeof(double));
     w->radau = fcs_radau_new(m->nx);
     w->resolution = fcs_resolution_new(m->nx, m->nq);
     if (!w->f0 || !w->stage || !w->x_start || !w->x_new || !w->scale || !w->jac ||
@@ -68,7 +71,7 @@ void fcs_solver_free(FcsSolver *w) {
 
 void fcs_solver_reset(FcsSolver *w) {
     fcs_resolution_reset(w->resolution);
-    memset(w->carried, 0, ((size_t)w->nx + 1) * sizeof(double));
+    memset(w->carried, 0, CARRIED(w->nx) * sizeof(double));
 }
 
 /* R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24: RK4 applied to y' = lambda y, z = dt lambda. */
@@ -206,11 +209,12 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
                                   double h, const FcsLogger *log) {
     const int radau = settings->method == FCS_SOLVER_RADAU_IIA, nx = w->nx;
     const size_t bytes = (size_t)nx * sizeof(double);
-    double *next = w->carried, *peak = w->carried + 1;
+    double *next = w->carried, *peak = w->carried + 1 + FCS_STIFF_CARRIED;
     double done = 0.0, dt = *next > 0.0 ? *next : settings->max_step;
     int jac_at_x = 0, factored = 0, have_jac = 0, fresh = *next == 0.0, rejected = 0, i;
     long steps = 0;
     FcsNewtonFailure f = {"", 0.0};
+    FcsStatus advice = FCS_OK;
     memcpy(w->x_start, x, bytes);
     fcs_plant_rhs(plant, x, w->f0);
     while (done < h) {
@@ -261,6 +265,12 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
         steps++;
         if (err <= 1.0) {
             const double proposal = step / quot;
+            if (!radau) {
+                const FcsStiffStep at = {w->carried + 1, t + done, step, settings->max_step};
+                advice = fcs_worst(advice, fcs_stiffness_check(
+                    w->resolution, plant->model, &at, w->stage + 4 * nx, w->stage + 3 * nx,
+                    w->x_new, w->stage + 5 * nx, w->scale, settings->strict, log));
+            }
             memcpy(x, w->x_new, bytes);
             for (i = 0; i < nx; i++)
                 if (fabs(x[i]) > peak[i]) peak[i] = fabs(x[i]);
@@ -290,7 +300,7 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
         }
     }
     *next = dt;
-    return FCS_OK;
+    return advice;
 }
 
 FcsStatus fcs_solver_advance(FcsSolver *w, const FcsPlant *plant,
@@ -301,17 +311,17 @@ FcsStatus fcs_solver_advance(FcsSolver *w, const FcsPlant *plant,
 }
 
 size_t fcs_solver_saved_count(const FcsModel *m) {
-    return fcs_resolution_saved_count(m->nx) + (size_t)m->nx + 1;
+    return fcs_resolution_saved_count(m->nx) + CARRIED(m->nx);
 }
 
 void fcs_solver_save(const FcsSolver *w, double *out) {
     fcs_resolution_save(w->resolution, out);
     memcpy(out + fcs_resolution_saved_count(w->nx), w->carried,
-           ((size_t)w->nx + 1) * sizeof(double));
+           CARRIED(w->nx) * sizeof(double));
 }
 
 void fcs_solver_restore(FcsSolver *w, const double *in) {
     fcs_resolution_restore(w->resolution, in);
     memcpy(w->carried, in + fcs_resolution_saved_count(w->nx),
-           ((size_t)w->nx + 1) * sizeof(double));
+           CARRIED(w->nx) * sizeof(double));
 }

@@ -13,20 +13,28 @@ Three tables, each with ratios against a baseline measured in the same run:
   instances of one loaded library (fmpy's FMU2Slave); the ratio is the time of N over N × the
   time of one, per kind.
 
+``--baseline CHECKOUT`` (e.g. ``/work/main``) also builds every size row's FMU with the
+generator and runtime of another checkout, in a subprocess whose ``PYTHONPATH`` starts with
+it, and prints its generate/gcc times and C size beside this one's (columns ``base``).
+
 ``--set NAME=VALUE`` sets an FMU parameter on every instance (e.g. ``solver.tolerance=0`` for
 the fixed-step solver). Inputs: V = 6 sign(sin 2.5t + 0.3) cos t, τ_d = 2e-3 sin 3t, held over
 0.1 s blocks (tests/test_flexible_link.py); other plants 0.1 sin(2t + i) on input i.
 
     .venv/bin/python tools/bench/scaling.py [--modes 1 2 4 6 8] [--seconds 0.5] [--repeat 3]
                                             [--instances 1 10 100] [--set NAME=VALUE ...]
+                                            [--baseline CHECKOUT]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 import shutil
 from pathlib import Path
+import subprocess
 import sys
 import tempfile
 import time
@@ -71,6 +79,25 @@ def build_timed(plant_id: str, options: dict, directory: Path) -> tuple[Path, di
                   "gcc_s": t3 - t2, "c_kb": c_kb}
 
 
+def baseline_build(checkout: Path, plant_id: str, options: dict) -> dict:
+    """:func:`build_timed`'s phases and C size with the fmu_src of ``checkout`` (a subprocess
+    running this script with ``--phases``)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(checkout), *filter(None, [os.environ.get("PYTHONPATH")])]))
+    out = subprocess.run([sys.executable, __file__, "--phases", plant_id, json.dumps(options)],
+                         env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def print_phases(plant_id: str, options: str) -> None:
+    """One JSON line: the build phases of ``plant_id`` (``options`` JSON), the model left out."""
+    import fmu_src
+    with tempfile.TemporaryDirectory(prefix="scaling-") as tmp:
+        _, row = build_timed(plant_id, json.loads(options), Path(tmp))
+    row.pop("model")
+    print(json.dumps(dict(row, source=str(Path(fmu_src.__file__).parent))))
+
+
 def run_units(units: list[FmuUnit], inputs: np.ndarray, keep: list[int] | None = None):
     """CPU seconds to step every unit over ``inputs`` from a fresh initialization, and the
     first unit's outputs ``keep`` at t = 0 and after each step."""
@@ -87,7 +114,8 @@ def run_units(units: list[FmuUnit], inputs: np.ndarray, keep: list[int] | None =
 
 
 def size_row(label: str, plant_id: str, options: dict, steps: int, repeat: int,
-             settings: dict) -> dict:
+             settings: dict, baseline: Path | None = None) -> dict:
+    base = baseline_build(baseline, plant_id, options) if baseline else None
     with tempfile.TemporaryDirectory(prefix="scaling-") as tmp:
         path, row = build_timed(plant_id, options, Path(tmp))
         model = row.pop("model")
@@ -109,7 +137,7 @@ def size_row(label: str, plant_id: str, options: dict, steps: int, repeat: int,
     worst = int(np.argmax(err))
     row.update(label=label, nx=model.nx, method=model.solver["method"],
                step=model.solver["step"], us=1e6 * best / steps, error=float(err[worst]),
-               worst=names[worst], advisories=advisories)
+               worst=names[worst], advisories=advisories, base=base)
     return row
 
 
@@ -169,6 +197,12 @@ def instances_rows(counts: list[int], steps: int, repeat: int, settings: dict) -
     return rows
 
 
+def _baseline_columns(base: dict | None) -> str:
+    if base is None:
+        return ""
+    return f"  | {base['generate_s']:6.2f} {base['gcc_s']:6.2f} {base['c_kb']:7.0f}"
+
+
 def parse_settings(pairs: list[str]) -> dict[str, float]:
     out = {}
     for pair in pairs:
@@ -189,7 +223,14 @@ def main() -> None:
                     help="only the flexible link (no continuum robot, serial arm)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="FMU parameter for every instance (repeatable)")
+    ap.add_argument("--baseline", type=Path, metavar="CHECKOUT",
+                    help="also build each size row with this checkout's generator (e.g. "
+                         "/work/main) and print its gen/gcc/C kB beside")
+    ap.add_argument("--phases", nargs=2, metavar=("PLANT", "OPTIONS"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.phases:
+        print_phases(*args.phases)
+        return
     settings = parse_settings(args.set)
     steps = int(round(args.seconds / DT))
     cases = [(f"flexible_link modes={m}", "flexible_link", {"modes": m}) for m in args.modes]
@@ -200,15 +241,16 @@ def main() -> None:
         cases.insert(0, ("flexible_link modes=2", "flexible_link", {"modes": 2}))
     print(f"size: {steps} steps of {DT * 1e3:g} ms, best of {args.repeat}; settings {settings}")
     print(f"{'model':30s} {'nx':>3s} {'solver':>9s} {'step s':>9s} {'derive':>7s} {'gen':>6s} "
-          f"{'gcc':>6s} {'C kB':>7s} {'us/step':>9s} {'ratio':>6s} {'error':>8s} worst  adv")
-    rows = [size_row(label, pid, opt, steps, args.repeat, settings)
+          f"{'gcc':>6s} {'C kB':>7s} {'us/step':>9s} {'ratio':>6s} {'error':>8s} worst  adv"
+          + (f"  | base {args.baseline}: gen gcc C kB" if args.baseline else ""))
+    rows = [size_row(label, pid, opt, steps, args.repeat, settings, args.baseline)
             for label, pid, opt in cases]
     base = next(r["us"] for r in rows if r["label"] == "flexible_link modes=2")
     for r in rows:
         print(f"{r['label']:30s} {r['nx']:3d} {r['method']:>9s} {r['step']:9.3g} "
               f"{r['derive_s']:7.2f} {r['generate_s']:6.2f} {r['gcc_s']:6.2f} {r['c_kb']:7.0f} "
               f"{r['us']:9.1f} {r['us'] / base:6.2f} {r['error']:8.1e} {r['worst']} "
-              f"{r['advisories']}")
+              f"{r['advisories']}" + _baseline_columns(r["base"]))
     if args.instances:
         rows = instances_rows(args.instances, steps, args.repeat, settings)
         one = next(r for r in rows if r["n"] == 1) if any(r["n"] == 1 for r in rows) else None
