@@ -6,13 +6,13 @@
                          ``plant_fwd_outputs`` (signatures in runtime/fcs_model.h);
   ``model.c``            the const ``fcs_model`` table: sizes, one FcsVariable per value reference.
 
-Derivatives grow gently with the model: no dense Jacobian of an expression that holds the
-symbolic M(q)⁻¹ is generated. The Jacobian of the right-hand side comes from the implicit form
-of the equations of motion, M(q) q'' = Q − c − G − D: ``plant_jac_implicit`` is the Jacobian of
-φ(x, u, a) = [q'; Q − c − G − D − M(q) a; z'] with the accelerations a held, and the runtime
-(fcs_plant.c) solves the q'' rows with an LU of ``plant_mass``, as d q''/d[x; u] =
-M⁻¹ ∂φ_q''/∂[x; u]. The outputs' derivatives (the Lie outputs hold M⁻¹) are forward-mode
-products ``plant_fwd_outputs`` = (dy/d[x; u]) v, one column per call (fcs_partials.c).
+The generated code grows gently with the model: nothing the solvers evaluate holds the symbolic
+M(q)⁻¹. ``plant_rhs`` is φ₀ of the mass-matrix form E(q) x' = φ₀, E = diag(I, M(q), I)
+(:func:`mass_form`), and the runtime (fcs_plant.c) solves the q'' rows with an LU of
+``plant_mass``; ``plant_jac_implicit`` is the Jacobian of φ = φ₀ − [0; M(q) a; 0] with the
+accelerations a held, whose q'' rows the same LU turns into d q''/d[x; u] = M⁻¹ ∂φ/∂[x; u].
+The outputs' derivatives (the Lie outputs hold M⁻¹) are forward-mode products
+``plant_fwd_outputs`` = (dy/d[x; u]) v, one column per call (fcs_partials.c).
 
 The value-reference layout (time, parameters, runtime parameters, inputs, outputs, states,
 state derivatives) is defined once here, in :func:`variables`, and mirrored by
@@ -151,7 +151,7 @@ def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Funct
     seed = ca.SX.sym("seed", xu.numel())
     none = ca.SX(0, 1)
     return [
-        ca.Function("plant_rhs", [x, u_all, p], [dense(model.rhs)]),
+        ca.Function("plant_rhs", [x, u_all, p], [dense(mass_form(model))]),
         ca.Function("plant_outputs", [x, u_all, p], [dense(model.h)]),
         ca.Function("plant_x0", [p], [dense(model.x0)]),
         ca.Function("plant_limits", [x, p], [dense(limit_rows)]),
@@ -163,15 +163,24 @@ def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Funct
     ]
 
 
-def implicit_rhs(model: PlantModel, xdot: ca.SX) -> ca.SX:
-    """φ (nx,) = [q'; Q − c − G − D − M(q) a; z'] with a = xdot[nq:2 nq] (nx,) held: zero at the
-    solution a = q'' of M(q) q'' = Q − c − G − D. Its rows q' and z' are those of the rhs (no
-    M⁻¹ in them), so d xdot / d[x; u] = E⁻¹ ∂φ/∂[x; u] with E = diag(I, M(q), I)."""
+def mass_form(model: PlantModel) -> ca.SX:
+    """φ₀ (nx,) of E(q) x' = φ₀(x, u), E = diag(I, M(q), I): [q'; Q − c − G − D; z'] — the
+    right-hand side without M(q)⁻¹ (the runtime solves the q'' rows, fcs_plant.c). A model
+    without coordinates (a discrete-time system, nq = 0) has E = I: φ₀ is its rhs."""
     nq = model.nq
-    a = xdot[nq:2 * nq]
-    accelerations = (model.Q - model.c - model.G - model.dissipation_force
-                     - ca.mtimes(model.M, a))
-    return ca.vertcat(model.rhs[:nq], accelerations, model.rhs[2 * nq:])
+    if nq == 0:
+        return model.rhs
+    return ca.vertcat(model.rhs[:nq], model.Q - model.c - model.G - model.dissipation_force,
+                      model.rhs[2 * nq:])
+
+
+def implicit_rhs(model: PlantModel, xdot: ca.SX) -> ca.SX:
+    """φ (nx,) = φ₀ − [0; M(q) a; 0] with a = xdot[nq:2 nq] (nx,) held: zero at the solution
+    a = q'' of M(q) q'' = Q − c − G − D, so d xdot / d[x; u] = E⁻¹ ∂φ/∂[x; u]."""
+    nq = model.nq
+    held = ca.vertcat(ca.SX(nq, 1), ca.mtimes(model.M, xdot[nq:2 * nq]),
+                      ca.SX(model.nx - 2 * nq, 1))
+    return mass_form(model) - held
 
 
 def _c_string(text: str) -> str:

@@ -8,7 +8,7 @@
  *   [in_begin, in_begin+nu)      inputs: controls then disturbances (the u argument)
  *   [out_begin, out_begin+ny)    outputs y = h(x, u, p)
  *   [x_begin, x_begin+nx)        continuous states x (local), named state.<name>
- *   [dx_begin, dx_begin+nx)      their derivatives xdot = rhs(x, u, p), named der(state.<name>)
+ *   [dx_begin, dx_begin+nx)      their derivatives xdot (fcs_plant_rhs), named der(state.<name>)
  * Nothing in this header or in the generated tables is mutable: all instance data lives in
  * the instance (see fcs_instance.h). */
 #ifndef FCS_MODEL_H
@@ -81,7 +81,9 @@ typedef struct {
     int n_vars;
     const FcsVariable *variables;       /* n_vars entries, indexed by vr */
     const FcsLimit *limit_info;         /* nlim entries */
-    FcsFunction rhs;                    /* (x, u, p) -> xdot */
+    FcsFunction rhs;                    /* (x, u, p) -> phi0 of E(q) xdot = phi0, E = diag(I,
+                                           M(q), I): [q'; Q - c - G - D; z'] (fcs_plant_rhs
+                                           solves the q'' rows); nq = 0: xdot itself */
     FcsFunction outputs;                /* (x, u, p) -> y */
     FcsFunction x0;                     /* (p) -> x(0) */
     FcsFunction limits;                 /* (x, p) -> [value; lo; hi] rows, 3*nlim */

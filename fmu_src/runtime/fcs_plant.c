@@ -66,25 +66,38 @@ void fcs_plant_eval(const FcsPlant *plant, const FcsFunction *fn, const double *
     fn->eval(plant->arg, plant->res, plant->iw, plant->w, 0);
 }
 
+/* The q'' rows of v (nx) solved with the LU of M(q) in plant->mass (NaN where singular). */
+static void solve_accelerations(const FcsPlant *plant, int singular, double *v) {
+    int i;
+    if (singular)
+        for (i = 0; i < plant->model->nq; i++) v[plant->model->nq + i] = NAN;
+    else
+        fcs_lu_solve(plant->mass, plant->model->nq, plant->piv, v + plant->model->nq);
+}
+
+/* xdot = E^-1 phi0 at x; plant->mass keeps the LU of M(q); returns fcs_lu_factor's code. */
+static int rhs(const FcsPlant *plant, const double *x, double *xdot) {
+    const FcsModel *m = plant->model;
+    int singular;
+    fcs_plant_eval(plant, &m->rhs, x, plant->u, plant->p, NULL, xdot);
+    if (!m->nq) return 0;
+    fcs_plant_eval(plant, &m->mass, x, plant->u, plant->p, NULL, plant->mass);
+    singular = fcs_lu_factor(plant->mass, m->nq, plant->piv);
+    solve_accelerations(plant, singular, xdot);
+    return singular;
+}
+
 void fcs_plant_rhs(const FcsPlant *plant, const double *x, double *xdot) {
-    fcs_plant_eval(plant, &plant->model->rhs, x, plant->u, plant->p, NULL, xdot);
+    rhs(plant, x, xdot);
 }
 
 int fcs_plant_jac_rhs(const FcsPlant *plant, const double *x, double *jac) {
     const FcsModel *m = plant->model;
-    const int nx = m->nx, nq = m->nq, cols = m->nx + m->nu;
-    int j, singular;
-    fcs_plant_rhs(plant, x, plant->xdot);
+    const int singular = rhs(plant, x, plant->xdot), cols = m->nx + m->nu;
+    int j;
     fcs_plant_eval(plant, &m->jac_implicit, x, plant->u, plant->p, plant->xdot, jac);
-    fcs_plant_eval(plant, &m->mass, x, plant->u, plant->p, NULL, plant->mass);
-    singular = nq ? fcs_lu_factor(plant->mass, nq, plant->piv) : 0;
-    for (j = 0; j < cols; j++) {  /* the q'' rows: M^-1 d phi / d [x; u], column by column */
-        double *column = jac + (size_t)j * (size_t)nx + (size_t)nq;
-        int i;
-        if (singular)
-            for (i = 0; i < nq; i++) column[i] = NAN;
-        else
-            fcs_lu_solve(plant->mass, nq, plant->piv, column);
-    }
+    if (!m->nq) return 0;
+    for (j = 0; j < cols; j++)  /* the q'' rows: M^-1 d phi / d [x; u], column by column */
+        solve_accelerations(plant, singular, jac + (size_t)j * (size_t)m->nx);
     return singular;
 }

@@ -28,7 +28,8 @@ void fcs_plant_release(FcsPlant *plant);
 void fcs_plant_eval(const FcsPlant *plant, const FcsFunction *fn, const double *a0,
                     const double *a1, const double *a2, const double *a3, double *r0);
 
-/* xdot (nx) = rhs(x, u, p). */
+/* xdot (nx) at (x, u, p): the generated phi0 (fcs_model.h) with its q'' rows solved by an LU
+ * of M(q) (NaN where M(q) is singular). */
 void fcs_plant_rhs(const FcsPlant *plant, const double *x, double *xdot);
 
 /* jac (nx x (nx + nu), dense, column-major) = d rhs / d [x; u] at (x, u, p), from the implicit

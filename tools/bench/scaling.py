@@ -13,9 +13,10 @@ Three tables, each with ratios against a baseline measured in the same run:
   instances of one loaded library (fmpy's FMU2Slave); the ratio is the time of N over N × the
   time of one, per kind.
 
-``--baseline CHECKOUT`` (e.g. ``/work/main``) also builds every size row's FMU with the
-generator and runtime of another checkout, in a subprocess whose ``PYTHONPATH`` starts with
-it, and prints its generate/gcc times and C size beside this one's (columns ``base``).
+``--baseline CHECKOUT`` (e.g. ``/work/main``) also measures every size row with the generator
+and runtime of another checkout, in a subprocess whose ``PYTHONPATH`` starts with it (the
+same inputs, reference and settings), and prints its generate/gcc times, C size, µs/doStep
+and error beside this one's; ``x us`` is its µs/doStep over this checkout's.
 
 ``--set NAME=VALUE`` sets an FMU parameter on every instance (e.g. ``solver.tolerance=0`` for
 the fixed-step solver). Inputs: V = 6 sign(sin 2.5t + 0.3) cos t, τ_d = 2e-3 sin 3t, held over
@@ -79,22 +80,25 @@ def build_timed(plant_id: str, options: dict, directory: Path) -> tuple[Path, di
                   "gcc_s": t3 - t2, "c_kb": c_kb}
 
 
-def baseline_build(checkout: Path, plant_id: str, options: dict) -> dict:
-    """:func:`build_timed`'s phases and C size with the fmu_src of ``checkout`` (a subprocess
-    running this script with ``--phases``)."""
+def baseline_row(checkout: Path, case: tuple, steps: int, repeat: int, settings: dict) -> dict:
+    """:func:`size_row` with the fmu_src of ``checkout``: a subprocess running this script with
+    ``--row`` and ``PYTHONPATH`` starting with ``checkout``."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(checkout), *filter(None, [os.environ.get("PYTHONPATH")])]))
-    out = subprocess.run([sys.executable, __file__, "--phases", plant_id, json.dumps(options)],
-                         env=env, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, __file__, "--row", json.dumps(
+        [case, steps, repeat, settings])], env=env, capture_output=True, text=True)
+    if out.returncode:
+        raise SystemExit(f"scaling.py: the baseline {checkout} failed on {case[0]}:\n"
+                         f"{out.stderr[-2000:]}")
     return json.loads(out.stdout.splitlines()[-1])
 
 
-def print_phases(plant_id: str, options: str) -> None:
-    """One JSON line: the build phases of ``plant_id`` (``options`` JSON), the model left out."""
+def print_row(arguments: str) -> None:
+    """One JSON line: :func:`size_row` of ``[case, steps, repeat, settings]`` (JSON), with
+    the folder of the fmu_src it used."""
     import fmu_src
-    with tempfile.TemporaryDirectory(prefix="scaling-") as tmp:
-        _, row = build_timed(plant_id, json.loads(options), Path(tmp))
-    row.pop("model")
+    case, steps, repeat, settings = json.loads(arguments)
+    row = size_row(*case, steps, repeat, settings)
     print(json.dumps(dict(row, source=str(Path(fmu_src.__file__).parent))))
 
 
@@ -114,8 +118,7 @@ def run_units(units: list[FmuUnit], inputs: np.ndarray, keep: list[int] | None =
 
 
 def size_row(label: str, plant_id: str, options: dict, steps: int, repeat: int,
-             settings: dict, baseline: Path | None = None) -> dict:
-    base = baseline_build(baseline, plant_id, options) if baseline else None
+             settings: dict) -> dict:
     with tempfile.TemporaryDirectory(prefix="scaling-") as tmp:
         path, row = build_timed(plant_id, options, Path(tmp))
         model = row.pop("model")
@@ -137,7 +140,7 @@ def size_row(label: str, plant_id: str, options: dict, steps: int, repeat: int,
     worst = int(np.argmax(err))
     row.update(label=label, nx=model.nx, method=model.solver["method"],
                step=model.solver["step"], us=1e6 * best / steps, error=float(err[worst]),
-               worst=names[worst], advisories=advisories, base=base)
+               worst=names[worst], advisories=advisories)
     return row
 
 
@@ -197,10 +200,13 @@ def instances_rows(counts: list[int], steps: int, repeat: int, settings: dict) -
     return rows
 
 
-def _baseline_columns(base: dict | None) -> str:
+def _baseline_columns(row: dict) -> str:
+    """The baseline's columns of a size row; ``x us``: its µs/step over this one's."""
+    base = row["base"]
     if base is None:
         return ""
-    return f"  | {base['generate_s']:6.2f} {base['gcc_s']:6.2f} {base['c_kb']:7.0f}"
+    return (f" |       {base['generate_s']:6.2f} {base['gcc_s']:6.2f} {base['c_kb']:7.0f} "
+            f"{base['us']:9.1f} {base['error']:8.1e} {base['us'] / row['us']:6.2f}")
 
 
 def parse_settings(pairs: list[str]) -> dict[str, float]:
@@ -224,12 +230,12 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="FMU parameter for every instance (repeatable)")
     ap.add_argument("--baseline", type=Path, metavar="CHECKOUT",
-                    help="also build each size row with this checkout's generator (e.g. "
-                         "/work/main) and print its gen/gcc/C kB beside")
-    ap.add_argument("--phases", nargs=2, metavar=("PLANT", "OPTIONS"), help=argparse.SUPPRESS)
+                    help="also measure each size row with this checkout's generator and "
+                         "runtime (e.g. /work/main) and print it beside, with the ratios")
+    ap.add_argument("--row", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.phases:
-        print_phases(*args.phases)
+    if args.row:
+        print_row(args.row)
         return
     settings = parse_settings(args.set)
     steps = int(round(args.seconds / DT))
@@ -242,15 +248,18 @@ def main() -> None:
     print(f"size: {steps} steps of {DT * 1e3:g} ms, best of {args.repeat}; settings {settings}")
     print(f"{'model':30s} {'nx':>3s} {'solver':>9s} {'step s':>9s} {'derive':>7s} {'gen':>6s} "
           f"{'gcc':>6s} {'C kB':>7s} {'us/step':>9s} {'ratio':>6s} {'error':>8s} worst  adv"
-          + (f"  | base {args.baseline}: gen gcc C kB" if args.baseline else ""))
-    rows = [size_row(label, pid, opt, steps, args.repeat, settings, args.baseline)
-            for label, pid, opt in cases]
+          + (f" | base: {'gen':>6s} {'gcc':>6s} {'C kB':>7s} {'us/step':>9s} {'error':>8s}"
+             f" {'x us':>6s}" if args.baseline else ""))
+    rows = [size_row(label, pid, opt, steps, args.repeat, settings) for label, pid, opt in cases]
+    for r, case in zip(rows, cases):
+        r["base"] = (baseline_row(args.baseline, case, steps, args.repeat, settings)
+                     if args.baseline else None)
     base = next(r["us"] for r in rows if r["label"] == "flexible_link modes=2")
     for r in rows:
         print(f"{r['label']:30s} {r['nx']:3d} {r['method']:>9s} {r['step']:9.3g} "
               f"{r['derive_s']:7.2f} {r['generate_s']:6.2f} {r['gcc_s']:6.2f} {r['c_kb']:7.0f} "
               f"{r['us']:9.1f} {r['us'] / base:6.2f} {r['error']:8.1e} {r['worst']} "
-              f"{r['advisories']}" + _baseline_columns(r["base"]))
+              f"{r['advisories']}" + _baseline_columns(r))
     if args.instances:
         rows = instances_rows(args.instances, steps, args.repeat, settings)
         one = next(r for r in rows if r["n"] == 1) if any(r["n"] == 1 for r in rows) else None
