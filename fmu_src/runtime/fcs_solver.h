@@ -12,9 +12,11 @@
  * step-resolution check (fcs_resolution.h) tests the sub-step against the current dynamics
  * first, logging an advisory when it does not resolve them; a Newton failure is FCS_ERROR
  * naming the sub-step.  solver.tolerance > 0: steps of at most solver.step chosen by the error
- * estimate (docs/solvers.md); a step below 1e-10 h is FCS_ERROR.  On FCS_ERROR the state is
- * left at the start of the doStep.  Carried from one doStep to the next, in FMU states: the
- * resolution check's warm start, and the adaptive step size and each state's peak |x_i|.
+ * estimate (docs/solvers.md), adaptive RK4 logging an advisory when the estimate holds it at
+ * its stability limit (fcs_stiffness.h); a step below 1e-10 h is FCS_ERROR.  On FCS_ERROR the
+ * state is left at the start of the doStep.  Carried from one doStep to the next, in FMU
+ * states: the resolution check's warm start, and the adaptive step size, the stiffness
+ * detection's counters and each state's peak |x_i|.
  *
  * The solver sees the plant only through FcsPlant (fcs_plant.h) and reports through an
  * FcsLogger (fcs_log.h): it does not know the FMU instance. */
