@@ -158,9 +158,8 @@ def test_causality_variability_starts_and_bounds(model, table):
 
 
 def test_generated_functions_are_the_equations_of_motion(table):
-    """The generated rhs phi0 = [q'; M(q) q''] (= x' here, M = diag(I, J) = 1) and y of the
-    compiled code against [zhang_adsc] eq. (1) by hand at the start values I = J = 1,
-    MgL = 5, K = 40:
+    """x' and y of the compiled code against [zhang_adsc] eq. (1) by hand at the start
+    values I = J = 1, MgL = 5, K = 40:
     I q'' = −MgL sin q − K (q − qm) + Δ1,  J qm'' = K (q − qm) + u + Δ2."""
     q, qm, qd, qmd = X
     u, d1, d2 = U

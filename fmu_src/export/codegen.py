@@ -6,10 +6,11 @@
                          ``plant_fwd_outputs`` (signatures in runtime/fcs_model.h);
   ``model.c``            the const ``fcs_model`` table: sizes, one FcsVariable per value reference.
 
-The generated code grows gently with the model: nothing the solvers evaluate holds the symbolic
-M(q)⁻¹. ``plant_rhs`` is φ₀ of the mass-matrix form E(q) x' = φ₀, E = diag(I, M(q), I)
-(:func:`mass_form`), and the runtime (fcs_plant.c) solves the q'' rows with an LU of
-``plant_mass``; ``plant_jac_implicit`` is the Jacobian of φ = φ₀ − [0; M(q) a; 0] with the
+The generated code grows gently with the model: no dense Jacobian holds the symbolic M(q)⁻¹.
+``plant_rhs`` is φ₀ of the mass-matrix form E(q) x' = φ₀, E = diag(I, M(q), I)
+(:func:`mass_form`), with M(q), and the runtime (fcs_plant.c) solves the q'' rows by LU —
+or, where the symbolic solve is the cheaper (a few coordinates, :data:`MASS_FORM_RATIO`), x'
+itself; ``plant_jac_implicit`` is the Jacobian of φ = φ₀ − [0; M(q) a; 0] with the
 accelerations a held, whose q'' rows the same LU turns into d q''/d[x; u] = M⁻¹ ∂φ/∂[x; u].
 The outputs' derivatives (the Lie outputs hold M⁻¹) are forward-mode products
 ``plant_fwd_outputs`` = (dy/d[x; u]) v, one column per call (fcs_partials.c).
@@ -135,6 +136,15 @@ def _time_derivative_unit(unit: str) -> str:
     return f"{unit[:-2]}/s2" if unit.endswith("/s") else f"{unit}/s"
 
 
+#: The rhs is generated in the mass-matrix form when the explicit x' (its symbolic M(q)⁻¹) has
+#: more than this many times the CasADi instructions of φ₀ and M(q) together: below it the
+#: expanded solve is cheaper than the runtime's LU (measured per rhs evaluation, gcc -O2: the
+#: 2-mode flexible link 1.7× the instructions, explicit 58 ns against 112 ns; the serial arm
+#: 1.4×, 65 against 84 ns; the 3-mode link 2.6×, 130 against 86 ns; 6 modes 3.9×, 480 against
+#: 284 ns; the continuum robot 3.8×, 521 against 186 ns; docs/solvers.md).
+MASS_FORM_RATIO = 2.0
+
+
 def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Function]:
     """The generated functions, arguments as in runtime/fcs_model.h. ``jacobians=False``:
     the three derivative functions return nothing (for an FMU that declares no directional
@@ -151,7 +161,7 @@ def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Funct
     seed = ca.SX.sym("seed", xu.numel())
     none = ca.SX(0, 1)
     return [
-        ca.Function("plant_rhs", [x, u_all, p], [dense(mass_form(model))]),
+        rhs_function(model),
         ca.Function("plant_outputs", [x, u_all, p], [dense(model.h)]),
         ca.Function("plant_x0", [p], [dense(model.x0)]),
         ca.Function("plant_limits", [x, p], [dense(limit_rows)]),
@@ -161,6 +171,28 @@ def casadi_functions(model: PlantModel, jacobians: bool = True) -> list[ca.Funct
         ca.Function("plant_fwd_outputs", [x, u_all, p, seed],
                     [dense(ca.jtimes(model.h, xu, seed)) if jacobians else none]),
     ]
+
+
+def rhs_function(model: PlantModel) -> ca.Function:
+    """``plant_rhs`` (x, u, p) -> (r, M): in the mass-matrix form r = φ₀ and M = M(q) (nq × nq),
+    else r = x' and M empty — whichever is cheaper (:data:`MASS_FORM_RATIO`; the FcsModel's
+    ``mass_form`` says which, :func:`uses_mass_form`)."""
+    args = [model.x, ca.vertcat(model.u, model.d), model.p]
+    if uses_mass_form(model):
+        outputs = [ca.densify(mass_form(model)), ca.densify(model.M)]
+    else:
+        outputs = [ca.densify(model.rhs), ca.SX(0, 0)]
+    return ca.Function("plant_rhs", args, outputs)
+
+
+def uses_mass_form(model: PlantModel) -> bool:
+    """Whether ``plant_rhs`` is φ₀ with M(q) (see :data:`MASS_FORM_RATIO`)."""
+    if model.nq == 0:
+        return False
+    args = [model.x, ca.vertcat(model.u, model.d), model.p]
+    explicit = ca.Function("explicit", args, [model.rhs]).n_nodes()
+    mass = ca.Function("mass_form", args, [mass_form(model), model.M]).n_nodes()
+    return explicit > MASS_FORM_RATIO * mass
 
 
 def mass_form(model: PlantModel) -> ca.SX:
@@ -240,6 +272,7 @@ static const FcsLimit limit_info[] = {{
 {kind}const FcsModel fcs_model = {{
     {_c_string(model.name)}, {_c_string(token)},
     {model.nx}, {model.nq}, {model.p.numel()}, {nu}, {model.h.numel()}, {len(model.limits)},
+    {int(uses_mass_form(model))},
     {nvars}, variables, limit_info,
     {{plant_rhs, plant_rhs_work}},
     {{plant_outputs, plant_outputs_work}},

@@ -78,12 +78,15 @@ typedef struct {
     const char *identifier;
     const char *token;
     int nx, nq, np, nu, ny, nlim;  /* nq: coordinates, x = [q (nq); q' (nq); z] */
+    int mass_form;                 /* 1: rhs gives phi0 and M(q); 0: xdot itself */
     int n_vars;
     const FcsVariable *variables;       /* n_vars entries, indexed by vr */
     const FcsLimit *limit_info;         /* nlim entries */
-    FcsFunction rhs;                    /* (x, u, p) -> phi0 of E(q) xdot = phi0, E = diag(I,
-                                           M(q), I): [q'; Q - c - G - D; z'] (fcs_plant_rhs
-                                           solves the q'' rows); nq = 0: xdot itself */
+    FcsFunction rhs;                    /* (x, u, p) -> (r, M): mass_form: r = phi0 of
+                                           E(q) xdot = phi0, E = diag(I, M(q), I), i.e.
+                                           [q'; Q - c - G - D; z'], and M = M(q) (nq x nq,
+                                           column-major); else r = xdot, M empty (nq = 0: r is
+                                           xdot or the discrete update); see fcs_plant_rhs */
     FcsFunction outputs;                /* (x, u, p) -> y */
     FcsFunction x0;                     /* (p) -> x(0) */
     FcsFunction limits;                 /* (x, p) -> [value; lo; hi] rows, 3*nlim */

@@ -75,13 +75,24 @@ static void solve_accelerations(const FcsPlant *plant, int singular, double *v) 
         fcs_lu_solve(plant->mass, plant->model->nq, plant->piv, v + plant->model->nq);
 }
 
-/* xdot = E^-1 phi0 at x; plant->mass keeps the LU of M(q); returns fcs_lu_factor's code. */
+/* M(q) at x into plant->mass, factored there; returns fcs_lu_factor's code. */
+static int factor_mass(const FcsPlant *plant, const double *x) {
+    fcs_plant_eval(plant, &plant->model->mass, x, plant->u, plant->p, NULL, plant->mass);
+    return fcs_lu_factor(plant->mass, plant->model->nq, plant->piv);
+}
+
+/* xdot at x (mass form: E^-1 phi0, plant->mass then keeps the LU of M(q)); returns
+ * fcs_lu_factor's code (0 when the rhs is explicit). */
 static int rhs(const FcsPlant *plant, const double *x, double *xdot) {
     const FcsModel *m = plant->model;
     int singular;
-    fcs_plant_eval(plant, &m->rhs, x, plant->u, plant->p, NULL, xdot);
-    if (!m->nq) return 0;
-    fcs_plant_eval(plant, &m->mass, x, plant->u, plant->p, NULL, plant->mass);
+    plant->arg[0] = x;
+    plant->arg[1] = plant->u;
+    plant->arg[2] = plant->p;
+    plant->res[0] = xdot;
+    plant->res[1] = plant->mass;
+    m->rhs.eval(plant->arg, plant->res, plant->iw, plant->w, 0);
+    if (!m->mass_form) return 0;
     singular = fcs_lu_factor(plant->mass, m->nq, plant->piv);
     solve_accelerations(plant, singular, xdot);
     return singular;
@@ -93,10 +104,11 @@ void fcs_plant_rhs(const FcsPlant *plant, const double *x, double *xdot) {
 
 int fcs_plant_jac_rhs(const FcsPlant *plant, const double *x, double *jac) {
     const FcsModel *m = plant->model;
-    const int singular = rhs(plant, x, plant->xdot), cols = m->nx + m->nu;
-    int j;
+    const int cols = m->nx + m->nu;
+    int j, singular = rhs(plant, x, plant->xdot);
     fcs_plant_eval(plant, &m->jac_implicit, x, plant->u, plant->p, plant->xdot, jac);
     if (!m->nq) return 0;
+    if (!m->mass_form) singular = factor_mass(plant, x);
     for (j = 0; j < cols; j++)  /* the q'' rows: M^-1 d phi / d [x; u], column by column */
         solve_accelerations(plant, singular, jac + (size_t)j * (size_t)m->nx);
     return singular;

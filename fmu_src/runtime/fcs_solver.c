@@ -14,6 +14,11 @@
  * safety factor, within [dt / 5, 8 dt]; a step whose Newton iteration fails is halved. */
 #define SCALE_FLOOR 1e-6
 #define MIN_STEP_FRACTION 1e-10 /* of h: below it the doStep fails */
+/* Adaptive Radau: a step within ROUND_OFF h of the factors' step is taken as that step, so the
+ * factors serve it; a step that needs more than SLOW_NEWTON iterations has the Jacobian
+ * refreshed at the next step's start (it is otherwise kept across steps and doSteps). */
+#define ROUND_OFF 1e-12
+#define SLOW_NEWTON 3
 /* carried: the next step, what fcs_stiffness.h carries, the peaks (nx) */
 #define CARRIED(nx) ((size_t)(nx) + 1 + FCS_STIFF_CARRIED)
 
@@ -26,6 +31,8 @@ struct FcsSolver {
     double *scale;    /* nx: the error estimate's scale */
     double *jac;      /* nx*(nx+nu): d rhs / d [x; u] */
     FcsRadau *radau;
+    int jac_kept;     /* adaptive Radau: w->jac (from an earlier step) serves as Newton matrix */
+    int factored;     /* ... and the Radau factors are of it, for fcs_radau_step_size */
     FcsResolution *resolution;
     /* carried from one doStep to the next (FMU state): the next adaptive step, 0 after
      * initialization, RK4's stiffness detection (fcs_stiffness.h) and the peak |x_i| (nx) */
@@ -71,6 +78,7 @@ void fcs_solver_free(FcsSolver *w) {
 
 void fcs_solver_reset(FcsSolver *w) {
     fcs_resolution_reset(w->resolution);
+    w->jac_kept = w->factored = 0;
     memset(w->carried, 0, CARRIED(w->nx) * sizeof(double));
 }
 
@@ -211,7 +219,8 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
     const size_t bytes = (size_t)nx * sizeof(double);
     double *next = w->carried, *peak = w->carried + 1 + FCS_STIFF_CARRIED;
     double done = 0.0, dt = *next > 0.0 ? *next : settings->max_step;
-    int jac_at_x = 0, factored = 0, have_jac = 0, fresh = *next == 0.0, rejected = 0, i;
+    int jac_at_x = 0, factored = w->factored, have_jac = w->jac_kept, fresh = *next == 0.0;
+    int rejected = 0, i;
     long steps = 0;
     FcsNewtonFailure f = {"", 0.0};
     FcsStatus advice = FCS_OK;
@@ -220,12 +229,15 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
     while (done < h) {
         const double remaining = h - done, planned = dt < settings->max_step ? dt
                                                                              : settings->max_step;
-        const int last = planned >= remaining * (1.0 - 1e-12);
-        const double step = last ? remaining : planned;
+        /* the rest of the doStep in equal steps of at most the plan */
+        const double n_left = ceil(remaining / planned * (1.0 - 1e-12));
+        const int last = n_left <= 1.0;
+        double step = last ? remaining : remaining / n_left;
         double err, quot, fac = 0.9;
         int iterations = 0;
         if (step < MIN_STEP_FRACTION * h) {
             memcpy(x, w->x_start, bytes);
+            w->jac_kept = w->factored = 0;
             fcs_logf(log, FCS_ERROR, FCS_CATEGORY_ERROR,
                      "solver.method = %d (%s): the step size fell to %g s at t = %.17g s in the "
                      "doStep from t = %.17g s (step %ld): the error estimate does not meet "
@@ -240,7 +252,10 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
                 have_jac = jac_at_x = 1;
                 factored = 0;
             }
-            if (step != fcs_radau_step_size(w->radau)) factored = 0;
+            if (fabs(step - fcs_radau_step_size(w->radau)) <= ROUND_OFF * h)
+                step = fcs_radau_step_size(w->radau);  /* the same step but for round-off */
+            else
+                factored = 0;
             if (!radau_step(w, plant, x, w->f0, step, &jac_at_x, &factored, &iterations, &f)) {
                 dt = 0.5 * step;
                 rejected = 1;
@@ -248,6 +263,7 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
                 continue;
             }
             fac = 0.9 * (2 * 10 + 1) / (double)(iterations + 2 * 10);
+            if (iterations > SLOW_NEWTON && !jac_at_x) have_jac = 0;
         } else {
             memcpy(w->stage, w->f0, bytes);
             rk4_step(w, plant, x, step);
@@ -300,6 +316,8 @@ static FcsStatus advance_adaptive(FcsSolver *w, const FcsPlant *plant,
         }
     }
     *next = dt;
+    w->jac_kept = have_jac;
+    w->factored = factored;
     return advice;
 }
 
@@ -310,18 +328,33 @@ FcsStatus fcs_solver_advance(FcsSolver *w, const FcsPlant *plant,
     return advance_fixed(w, plant, settings, x, t, h, log);
 }
 
+/* An FMU state: the resolution check's, then carried, then the kept Newton matrix (adaptive
+ * Radau: jac_kept, factored, the factors' step, J (nx x nx)); restoring refactors J at that
+ * step, so the factors are bit for bit those the saved run had. */
+#define KEPT(nx) (3 + (size_t)(nx) * (size_t)(nx))
+
 size_t fcs_solver_saved_count(const FcsModel *m) {
-    return fcs_resolution_saved_count(m->nx) + CARRIED(m->nx);
+    return fcs_resolution_saved_count(m->nx) + CARRIED(m->nx) + KEPT(m->nx);
 }
 
 void fcs_solver_save(const FcsSolver *w, double *out) {
+    double *kept = out + fcs_resolution_saved_count(w->nx) + CARRIED(w->nx);
     fcs_resolution_save(w->resolution, out);
     memcpy(out + fcs_resolution_saved_count(w->nx), w->carried,
            CARRIED(w->nx) * sizeof(double));
+    kept[0] = w->jac_kept;
+    kept[1] = w->factored;
+    kept[2] = fcs_radau_step_size(w->radau);
+    memcpy(kept + 3, w->jac, (size_t)w->nx * (size_t)w->nx * sizeof(double));
 }
 
 void fcs_solver_restore(FcsSolver *w, const double *in) {
+    const double *kept = in + fcs_resolution_saved_count(w->nx) + CARRIED(w->nx);
+    FcsNewtonFailure f = {"", 0.0};
     fcs_resolution_restore(w->resolution, in);
     memcpy(w->carried, in + fcs_resolution_saved_count(w->nx),
            CARRIED(w->nx) * sizeof(double));
+    memcpy(w->jac, kept + 3, (size_t)w->nx * (size_t)w->nx * sizeof(double));
+    w->jac_kept = kept[0] != 0.0;
+    w->factored = kept[1] != 0.0 && fcs_radau_factor(w->radau, w->jac, kept[2], &f);
 }
