@@ -90,6 +90,10 @@ def _bound(variable, key: str) -> float | None:
     return None if text is None else float(text)
 
 
+#: FMI types whose values are no numbers with a range.
+_NOT_NUMBERS = ("Boolean", "String", "Binary", "Clock")
+
+
 def _from_model_description(md) -> dict[str, _Declared]:
     from fmu_src.export.codegen import RUNTIME_PARAMETERS
     from fmu_src.export.model_description import GENERATION_TOOL
@@ -99,8 +103,8 @@ def _from_model_description(md) -> dict[str, _Declared]:
     runtime = {r.name: r for r in RUNTIME_PARAMETERS} if ours else {}
     out = {}
     for v in md.modelVariables:
-        if v.causality != "parameter":
-            continue
+        if v.causality != "parameter" or v.type in _NOT_NUMBERS:
+            continue  # a Boolean's value is checked by its type (cosim.core.port_types)
         lo, hi = _bound(v, "min"), _bound(v, "max")
         rng = (runtime[v.name].range if v.name in runtime else
                Range(0.0, math.inf if hi is None else hi, lower_open=True)

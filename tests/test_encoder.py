@@ -83,13 +83,17 @@ def test_block_messages_are_the_row_messages(encoding, k0, n):
 
 
 def test_runs_merge_constant_strides():
-    assert _runs([(31, 0), (40, 1), (49, 2)]) == ((31, 0, 3, 9, 1),)
-    assert _runs([(31, 5), (40, 3)]) == ((31, 5, 1, 8, 1), (40, 3, 1, 8, 1))
-    assert _runs([(31, 0), (40, 2), (49, 4), (60, 5)]) == ((31, 0, 3, 9, 2), (60, 5, 1, 8, 1))
+    d = "<f8"
+    assert _runs([(31, 0, d), (40, 1, d), (49, 2, d)]) == ((31, 0, 3, 9, 1, d),)
+    assert _runs([(31, 5, d), (40, 3, d)]) == ((31, 5, 1, 8, 1, d), (40, 3, 1, 8, 1, d))
+    assert _runs([(31, 0, d), (40, 2, d), (49, 4, d), (60, 5, d)]) == (
+        (31, 0, 3, 9, 2, d), (60, 5, 1, 8, 1, d))
+    # a run holds one dtype: an int32 slot after doubles starts a new one
+    assert _runs([(31, 0, d), (40, 1, d), (49, 2, "<i4")]) == (
+        (31, 0, 2, 9, 1, d), (49, 2, 1, 8, 1, "<i4"))
 
 
 @pytest.mark.parametrize("specs, needle", [
-    ((), "no channels"),
     ((SPECS[0], SPECS[0]), "not unique"),
     ((ChannelSpec("u", ("a",), (), 0),), "one physical unit per field"),
     ((ChannelSpec("u", ("a",), ("",), 0, period=0),), "period must be >= 1"),

@@ -2,7 +2,10 @@
 
 Inputs and outputs go through ctypes arrays allocated once; numpy views over them make the
 per-step work a slice copy, one ``fmi2SetReal``/``fmi3SetFloat64``, one ``fmi2DoStep``/
-``fmi3DoStep`` and one ``fmi2GetReal``/``fmi3GetFloat64``.
+``fmi3DoStep`` and one ``fmi2GetReal``/``fmi3GetFloat64``. Ports are of every FMI type but
+Binary, Clock and String (cosim.core.port_types); a side (inputs, outputs) with types other
+than float64 is read and written per type group (cosim.core.fmu_ports), an all-float64 side
+as above.
 
 Direct feedthrough comes from the ModelStructure: an FMU is feedthrough when an output depends
 on an input (an output without a ``dependencies`` attribute depends on all of them). For such an
@@ -36,12 +39,14 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 
+from cosim.core import port_types
+from cosim.core.fmu_ports import fmi_suffix, get_groups, groups, set_groups
 from cosim.core.native import NativeUnit
 from cosim.core.unit import Unit
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
-#: Per FMI version: the float type's name in the model description, and the per-step functions.
-_REAL_TYPE = {"2.0": "Real", "3.0": "Float64"}
+_VERSIONS = ("2.0", "3.0")
+#: Per FMI version: the float64 per-step functions.
 _STEP_FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"),
                    "3.0": ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
 
@@ -99,7 +104,11 @@ def _extract(path: Path, unit: str) -> str:
 class FmuUnit(Unit):
     """A co-simulation FMU, FMI 2.0 or 3.0. Ports are its input and output variables, by name.
 
-    ``parameters``: {name: value} set before initialization (start values override).
+    ``parameters``: {name: value} set before initialization (start values override); a value
+    must fit the variable's type (a whole number in range for an integer, true/false for a
+    Boolean, an item's value for an enumeration). ``input_types``/``output_types``: the
+    ports' cosim.core.port_types; Binary/Clock/String inputs and outputs are no ports
+    (``unsupported_ports``: {name: FMI type}; ``warnings`` lists them).
     ``log`` keeps the last FMU log messages (status, category, text) for error reports.
     ``advisories`` keeps the FMU's advisory messages since the last reset (category
     logStatusWarning: a range warning, a near-singular decoupling matrix, a solver step that
@@ -116,37 +125,77 @@ class FmuUnit(Unit):
         if not self.path.is_file():
             raise FileNotFoundError(f"unit {name!r}: FMU file {str(self.path)!r} does not exist")
         self.md = read_description(self.path, name)
-        if self.md.fmiVersion not in _REAL_TYPE or self.md.coSimulation is None:
+        if self.md.fmiVersion not in _VERSIONS or self.md.coSimulation is None:
             raise ValueError(f"unit {name!r}: {self.path} is not an FMI 2.0 or 3.0 "
                              f"co-simulation FMU (fmiVersion {self.md.fmiVersion})")
         self.fmi_version = self.md.fmiVersion
-        real = _REAL_TYPE[self.fmi_version]
         by_name = {v.name: v for v in self.md.modelVariables}
-        self._reals = {v.name: v for v in self.md.modelVariables if v.type == real}
-        ins = [v for v in self.md.modelVariables if v.causality == "input" and v.type == real]
-        outs = [v for v in self.md.modelVariables if v.causality == "output" and v.type == real]
+        self.unsupported_ports = {v.name: v.type for v in self.md.modelVariables
+                                  if v.causality in ("input", "output")
+                                  and v.type in port_types.NOT_PORTS}
+        self.warnings = [f"unit {name!r}: variables {list(self.unsupported_ports)} are "
+                         f"{'/'.join(sorted(set(self.unsupported_ports.values())))}: "
+                         "not supported as ports, left out"] if self.unsupported_ports else []
+        ins, outs = ([v for v in self.md.modelVariables if v.causality == causality
+                      and v.name not in self.unsupported_ports]
+                     for causality in ("input", "output"))
         self.inputs = tuple(v.name for v in ins)
         self.outputs = tuple(v.name for v in outs)
+        self.input_types = tuple(self._type(v) for v in ins)
+        self.output_types = tuple(self._type(v) for v in outs)
         self.output_units = tuple(v.unit or "" for v in outs)
-        self.input_defaults = tuple(float(v.start or 0.0) for v in ins)
+        self.input_defaults = tuple(
+            float(port_types.check_value(_start(v), kind, f"unit {name!r}: input {v.name!r} "
+                                                          "start value"))
+            for v, kind in zip(ins, self.input_types))
         self._n_in, self._n_out = len(ins), len(outs)
         self.feedthrough = _feedthrough(self.md, bool(ins))
+        self._variables = by_name
         self.parameters = dict(parameters or {})
-        for pname in self.parameters:
+        for pname, value in self.parameters.items():
             var = by_name.get(pname)
             if var is None or var.causality != "parameter":
                 valid = [v.name for v in self.md.modelVariables if v.causality == "parameter"]
                 raise KeyError(f"unit {name!r}: FMU {self.path.name} has no parameter "
                                f"{pname!r}; expected one of {valid}")
-        self._in_vr, self._in_buf, self.input_buffer = _buffers([v.valueReference for v in ins])
-        self._out_vr, out_buf, y = _buffers([v.valueReference for v in outs])
+            self.parameters[pname] = self._parameter_value(pname, value)[1]
+        # a side of float64 ports only is one FMI call on a double buffer (the fast path);
+        # another is split into type groups, and the System gathers into a float64 array
+        in_vrs, out_vrs = [v.valueReference for v in ins], [v.valueReference for v in outs]
+        self._in_groups = self._out_groups = None
+        self._in_vr, self._in_buf, self.input_buffer = _buffers(in_vrs)
+        if any(t != port_types.FLOAT64 for t in self.input_types):
+            self._in_groups = groups(self.fmi_version, self.input_types, in_vrs, self.inputs)
+            self.input_buffer = np.zeros(self._n_in)
+        self._out_vr, out_buf, y = _buffers(out_vrs)
         self._out_keep = out_buf  # y is a view of it until bind_outputs
+        if any(t != port_types.FLOAT64 for t in self.output_types):
+            self._out_groups = groups(self.fmi_version, self.output_types, out_vrs,
+                                      self.outputs)
         self._c_t = c_double()  # the communication point, passed to doStep without allocating
         self.bind_outputs(y)
         self.log: deque[tuple[str, str, str]] = deque(maxlen=20)
         self.advisories: list[str] = []
         self._unzipdir: str | None = None  # the extracted FMU, from the first reset to close
         self._fmu: FMU2Slave | FMU3Slave | None = None
+
+    def _type(self, variable) -> port_types.PortType:
+        return port_types.fmi_type(variable, self.fmi_version, self.name)
+
+    def _parameter_value(self, pname: str, value):
+        """(the setter's name, ``value`` checked against parameter ``pname``'s type)."""
+        kind = self._type(self._variables[pname])
+        checked = port_types.check_value(value, kind, f"unit {self.name!r}: parameter "
+                                                      f"{pname!r}")
+        return "set" + fmi_suffix(self.fmi_version, kind), checked
+
+    @property
+    def python_loop_reason(self) -> str | None:
+        """Why the loop in C cannot step this unit (it steps float64 ports only), or None."""
+        typed = [f"{p} ({t})" for p, t in zip(self.inputs + self.outputs,
+                                              self.input_types + self.output_types)
+                 if t != port_types.FLOAT64]
+        return f"ports of types other than float64: {', '.join(typed)}" if typed else None
 
     # --- lifecycle ---------------------------------------------------------------------
     def _callbacks(self) -> fmi2CallbackFunctions:
@@ -218,6 +267,9 @@ class FmuUnit(Unit):
         self._step_flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), c_double())
         self._step_tail = ((ctypes.c_bool(True), *map(ctypes.byref, self._step_flags)) if fmi3
                            else (1,))
+        for side, action in ((self._in_groups, "Set"), (self._out_groups, "Get")):
+            for group in side or ():
+                group.bind(self._fmu.dll, self._c_comp, action)
 
     def _initialize(self, t0: float, dt: float) -> None:
         fmi3 = self.fmi_version == "3.0"
@@ -229,9 +281,10 @@ class FmuUnit(Unit):
             self._call("fmi3EnterInitializationMode",
                        lambda: self._fmu.enterInitializationMode(startTime=t0))
         for pname, value in self.parameters.items():
-            vr = self._reals[pname].valueReference
-            setter = self._fmu.setFloat64 if fmi3 else self._fmu.setReal
-            self._call(f"set {pname} = {value}", lambda: setter([vr], [float(value)]))
+            vr = self._variables[pname].valueReference
+            setter, value = self._parameter_value(pname, value)
+            self._call(f"set {pname} = {value}",
+                       lambda: getattr(self._fmu, setter)([vr], [value]))
         self._call("exitInitializationMode", self._fmu.exitInitializationMode)
         self._read_outputs()
 
@@ -287,8 +340,16 @@ class FmuUnit(Unit):
         and step objects), built once per instance and output binding: a call is then one
         attribute lookup and one ctypes call."""
         comp = self._c_comp
-        self._set_args = (comp, self._in_vr, self._c_n_in, self._in_buf, *self._set_tail)
-        self._get_args = (comp, self._out_vr, self._c_n_out, self._out_ptr, *self._get_tail)
+        if self._in_groups is None:
+            self._set_call = self._set_real
+            self._set_args = (comp, self._in_vr, self._c_n_in, self._in_buf, *self._set_tail)
+        else:
+            self._set_call, self._set_args = set_groups, (self._in_groups, self.input_buffer)
+        if self._out_groups is None:
+            self._get_call = self._get_real
+            self._get_args = (comp, self._out_vr, self._c_n_out, self._out_ptr, *self._get_tail)
+        else:
+            self._get_call, self._get_args = get_groups, (self._out_groups, self.y, self.name)
         self._step_args = (comp, self._c_t, self._c_dt, *self._step_tail)
 
     def output(self, t: float, u: np.ndarray) -> np.ndarray:
@@ -321,16 +382,20 @@ class FmuUnit(Unit):
 
     def _set_inputs(self, t: float) -> None:
         """The input buffer to the FMU's inputs (``t``: for the error message)."""
-        if self._set_real(*self._set_args) > 1:
+        if self._set_call(*self._set_args) > 1:
             raise self._error(f"setting the inputs at t = {t:.6g} s")
 
     def _get_outputs(self, t: float) -> None:
         """The FMU's outputs into ``y`` (``t``: for the error message)."""
-        if self._get_real(*self._get_args) > 1:
+        if self._get_call(*self._get_args) > 1:
             raise self._error(f"getting the outputs at t = {t:.6g} s")
 
     def native(self) -> NativeUnit:
-        """What a loop in C needs to step this unit (after :meth:`reset`)."""
+        """What a loop in C needs to step this unit (after :meth:`reset`); ValueError for
+        a unit with ports other than float64 (:attr:`python_loop_reason`)."""
+        if self.python_loop_reason:
+            raise ValueError(f"unit {self.name!r}: the loop in C cannot step it: "
+                             f"{self.python_loop_reason}")
         return NativeUnit(self.name, int(self.fmi_version[0]), self._fmu.dll._handle,
                           self._comp, self._in_vr, self._n_in, self._out_vr, self._n_out,
                           self.feedthrough, self.period,
@@ -344,7 +409,7 @@ class FmuUnit(Unit):
         self._prepare_calls()
         if self.feedthrough:
             return
-        if self._get_real(*self._get_args) > 1:
+        if self._get_call(*self._get_args) > 1:
             raise self._error("getting the outputs after initialization")
 
     def failed(self, what: str) -> FmuError:
@@ -380,6 +445,19 @@ def _feedthrough(md, has_inputs: bool) -> bool:
     return has_inputs and any(
         u.dependencies is None or any(d.causality == "input" for d in u.dependencies)
         for u in md.outputs)
+
+
+def _start(variable):
+    """A variable's start value as a Python number or bool (0 without one)."""
+    text = variable.start
+    if text is None:
+        return 0
+    if variable.type == "Boolean":
+        return text in (True, "true", "1", 1)
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
 
 
 def _raw_function(dll: ctypes.CDLL, name: str):

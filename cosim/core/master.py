@@ -217,7 +217,7 @@ def _loop_path(system: System, loop: str) -> tuple[str, str]:
         return "Python", 'loop = "python"'
     others = python_units(system)
     if others:
-        return "Python", "Python units: " + ", ".join(others)
+        return "Python", "units the loop in C cannot step: " + ", ".join(others)
     try:
         library()
     except LoopError as exc:

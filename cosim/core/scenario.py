@@ -184,7 +184,7 @@ def _connection(path: Path, i: int, item) -> Connection:
         return Connection(source.strip(), target.strip())
     if isinstance(item, dict):
         c = _checked(path, key, schema.CONNECTION_KEYS, item, "a connection")
-        return Connection(c["from"], c["to"], c["gain"], c["offset"])
+        return Connection(c["from"], c["to"], c["gain"], c["offset"], c["convert"])
     raise ScenarioError(path, key, f"expected a string 'unit.port -> unit.port' or a table "
                                    f"with 'from' and 'to', got {item!r}")
 
@@ -266,12 +266,18 @@ def _check_fmu_parameters(path: Path, key: str, fmu: Path, params: dict) -> None
         md = read_model_description(str(fmu))
     except Exception as exc:  # fmpy raises plain Exception for a bad archive or XML
         raise ScenarioError(path, key, f"cannot read FMU {str(fmu)!r}: {exc}") from None
-    valid = [v.name for v in md.modelVariables if v.causality == "parameter"]
-    for pname in params:
-        if pname not in valid:
+    from cosim.core import port_types
+    declared = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
+    for pname, value in params.items():
+        if pname not in declared:
             raise ScenarioError(path, f"{key}.parameters.{pname}",
                                 f"FMU {fmu.name} has no parameter {pname!r}; "
-                                f"expected one of {valid}")
+                                f"expected one of {list(declared)}")
+        try:
+            port_types.check_value(value, port_types.fmi_type(declared[pname], md.fmiVersion,
+                                                              key), "value")
+        except ValueError as exc:
+            raise ScenarioError(path, f"{key}.parameters.{pname}", str(exc)) from None
     from fmu_src.parameter_check import ParameterRangeError, check_parameters
     try:
         check_parameters(params, md)

@@ -83,14 +83,22 @@ UNIT_KINDS = (PLANT, FMU, TYPE)
 UNIT_KEYS = UNIT_KINDS + (PARAMETERS, OPTIONS, FMI_VERSION, GEOMETRY_OUTPUTS, PERIOD)
 PLANT_ONLY = ("options", "fmi_version", "geometry_outputs")
 
-FMU_PARAMETER = Param("value", "float", doc="an FMU parameter's start value")
+FMU_PARAMETER = Param("value", "any", doc="an FMU parameter's start value: a number for a "
+                      "Real/Float/Integer/Enumeration parameter (whole and in range for the "
+                      "integers), true/false for a Boolean")
 
 SOURCE = Param("from", "str", doc="source output `\"unit.port\"`", nonempty=True)
 TARGET = Param("to", "str", doc="target input `\"unit.port\"`", nonempty=True)
 GAIN = Param("gain", "float", 1.0, "the target receives gain · source + offset")
 OFFSET = Param("offset", "float", 0.0, "added after the gain")
+CONVERT = Param("convert", "bool", False, "convert the value to the target input's type where "
+                "that is not lossless (docs/architecture.md, typed ports): to an integer or "
+                "enumeration rounded to the nearest (ties to even), an error when out of the "
+                "type's range; to a Boolean non-zero → true; to float32 the nearest float32. "
+                "Needed for a narrowing connection (float64 → int32: a Python unit into an FMU's "
+                "Integer input) and for a gain/offset into an input that is not float64")
 #: A connection written as a table.
-CONNECTION_KEYS = (SOURCE, TARGET, GAIN, OFFSET)
+CONNECTION_KEYS = (SOURCE, TARGET, GAIN, OFFSET, CONVERT)
 
 #: The top level of a scenario file.
 TOP_KEYS = (Param("connections", "list", [], "connections, `\"unit.port -> unit.port\"` or "

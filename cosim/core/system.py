@@ -6,6 +6,12 @@ per unconnected input (holding its default). Each unit is bound to its slice of 
 index with an optional gain and offset. Unconnected inputs are written into the unit's input
 buffer once; per step only connected inputs are copied (:meth:`System.gather`).
 
+Ports are typed (cosim.core.port_types); the bus is float64 all the same. A connection is
+type-checked here: lossless widening passes, anything else (and a gain/offset into an input
+that is not float64) needs ``convert``, which :meth:`System.gather` then applies to the
+input's value each step (cosim.core.port_types.convert_value: round to nearest and range
+check, non-zero → true).
+
 Execution order: units without direct feedthrough first (their outputs depend on their state
 only), then the feedthrough units in topological order of their connections. A cycle through
 feedthrough units is an algebraic loop and is rejected with the cycle spelled out.
@@ -17,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.core import port_types
+from cosim.core.port_types import FLOAT64, PortType
 from cosim.core.unit import Unit
 
 
@@ -29,12 +37,18 @@ class WiringError(ValueError):
 
 @dataclass(frozen=True)
 class Connection:
-    """``source`` "unit.port" feeds ``target`` "unit.port" as gain·value + offset."""
+    """``source`` "unit.port" feeds ``target`` "unit.port" as gain·value + offset;
+    ``convert``: explicitly converted to the target's type (where that is not lossless)."""
 
     source: str
     target: str
     gain: float = 1.0
     offset: float = 0.0
+    convert: bool = False
+
+
+class ConversionError(ValueError):
+    """A value a connection with ``convert`` cannot convert (out of the target's range)."""
 
 
 def split_port(ref: str, what: str) -> tuple[str, str]:
@@ -57,6 +71,8 @@ class UnitWiring:
     in_offset: np.ndarray | None
     u: np.ndarray             # (n_inputs,) input buffer; unconnected inputs hold their default
     copies: tuple[tuple[int, int], ...]  # (input index, bus index) of the connected inputs
+    #: (input index, target type, "source -> target") of the inputs converted each step
+    conversions: tuple[tuple[int, PortType, str], ...] = ()
 
 
 class System:
@@ -91,6 +107,10 @@ class System:
             raise WiringError(f"connection {kind} {ref!r}: unknown unit {unit_name!r}; "
                                f"expected one of {sorted(self.by_name)}")
         ports = unit.outputs if kind == "source" else unit.inputs
+        unsupported = getattr(unit, "unsupported_ports", {})
+        if port in unsupported:
+            raise WiringError(f"connection {kind} {ref!r}: "
+                              + port_types.not_a_port(unit_name, port, unsupported[port]))
         if port not in ports:
             role = "output" if kind == "source" else "input"
             raise WiringError(f"connection {kind} {ref!r}: unit {unit_name!r} has no {role} "
@@ -114,7 +134,7 @@ class System:
                                   f"{unit_name!r}; expected one of {sorted(self.by_name)}")
         targets = set(self.by_name[dst_unit].inputs)
         pairs = [Connection(f"{src_unit}.{port}", f"{dst_unit}.{dst_pre}{port[len(src_pre):]}",
-                            c.gain, c.offset)
+                            c.gain, c.offset, c.convert)
                  for port in self.by_name[src_unit].outputs if port.startswith(src_pre)
                  and dst_pre + port[len(src_pre):] in targets]
         if not pairs:
@@ -125,7 +145,8 @@ class System:
         return pairs
 
     def _resolve(self, connections: list[Connection]) -> dict[tuple[str, int], tuple]:
-        """(target unit, input index) → (source unit, output index, gain, offset)."""
+        """(target unit, input index) → (source unit, output index, gain, offset, the
+        conversion: (target type, "source -> target") or None)."""
         sources: dict[tuple[str, int], tuple] = {}
         self.expanded: list[Connection] = []  # wildcards expanded, in the given order
         for given in connections:
@@ -137,7 +158,10 @@ class System:
                     key = (dst_unit.name, dst_i)
                     if key in sources:
                         raise WiringError(f"input {c.target!r} is connected twice")
-                    sources[key] = (src_unit.name, src_i, float(c.gain), float(c.offset))
+                    conversion = _conversion(c, src_unit.output_types[src_i],
+                                             dst_unit.input_types[dst_i])
+                    sources[key] = (src_unit.name, src_i, float(c.gain), float(c.offset),
+                                    conversion)
             except WiringError as exc:
                 exc.connection = given
                 raise
@@ -180,18 +204,27 @@ class System:
         wiring: dict[str, UnitWiring] = {}
         for u in self.units:
             unit_defaults = getattr(u, "input_defaults", None) or (0.0,) * len(u.inputs)
-            index, gain, offset = [], [], []
-            for i, port in enumerate(u.inputs):
+            index, gain, offset, conversions = [], [], [], []
+            for i, (port, kind) in enumerate(zip(u.inputs, u.input_types)):
                 src = sources.get((u.name, i))
                 if src is None:
                     index.append(n_out + len(constants))
-                    constants.append(float(defaults.get(f"{u.name}.{port}", unit_defaults[i])))
+                    value = defaults.get(f"{u.name}.{port}", unit_defaults[i])
+                    if kind != FLOAT64:
+                        try:
+                            port_types.check_value(value, kind, "value")
+                        except ValueError as exc:
+                            raise WiringError(f"default of input {u.name}.{port}: {exc}") \
+                                from None
+                    constants.append(float(value))
                     gain.append(1.0)
                     offset.append(0.0)
                 else:
                     index.append(offsets[src[0]] + src[1])
                     gain.append(src[2])
                     offset.append(src[3])
+                    if src[4] is not None:
+                        conversions.append((i, *src[4]))
             g, o = np.array(gain), np.array(offset)
             scaled = not (np.all(g == 1.0) and np.all(o == 0.0))
             connected = tuple((i, j) for i, j in enumerate(index) if j < n_out)
@@ -200,7 +233,7 @@ class System:
                 np.array(index, dtype=np.intp), g if scaled else None, o if scaled else None,
                 _input_buffer(u),
                 # with a gain/offset every input is re-read, so the affine map applies once
-                tuple(enumerate(index)) if scaled else connected)
+                tuple(enumerate(index)) if scaled else connected, tuple(conversions))
         unknown = sorted(set(defaults) - {f"{u.name}.{p}" for u in self.units for p in u.inputs})
         if unknown:
             raise WiringError(f"default for {unknown[0]!r}: no such unit input")
@@ -219,7 +252,29 @@ class System:
         if w.in_gain is not None:
             u *= w.in_gain
             u += w.in_offset
+        for i, kind, label in w.conversions:
+            try:
+                u[i] = port_types.convert_value(float(u[i]), kind)
+            except ValueError as exc:
+                raise ConversionError(f"connection {label} (convert = true, to {kind}): "
+                                      f"{exc}") from None
         return u
+
+
+def _conversion(c: Connection, source: PortType, target: PortType):
+    """What connection ``c`` from a ``source`` port to a ``target`` port converts each step:
+    None (lossless, or into float64), else (target, "source -> target"). WiringError naming
+    both ends and their types when it is not lossless and ``c`` does not ask to convert."""
+    scaled = c.gain != 1.0 or c.offset != 0.0
+    if port_types.lossless(source, target) and not (scaled and target != FLOAT64):
+        return None
+    if not c.convert:
+        why = (f"a gain/offset into a {target} input" if scaled and
+               port_types.lossless(source, target) else f"{source} to {target} is not lossless")
+        raise WiringError(f"connection {c.source!r} ({source}) -> {c.target!r} ({target}): "
+                          f"{why}; add convert = true to the connection (a table: from, to, "
+                          "convert) to round to the nearest value and fail when out of range")
+    return None if target == FLOAT64 else (target, f"{c.source} -> {c.target}")
 
 
 def _input_buffer(unit: Unit) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 The contract is the FMI co-simulation contract, so a Python unit and an FMU are interchangeable.
 Signals are float64 numpy vectors; ports are named once, at construction, and never change.
+Each port has a type (cosim.core.port_types: float64 unless the unit declares
+``input_types``/``output_types``, as an FMU does); its values travel as float64 all the same.
 
 Timing, per communication step k (t = k·dt):
   1. ``output(t, u)`` is called on every unit in feedthrough order, with ``u`` its inputs at t;
@@ -19,6 +21,8 @@ inputs into (an FMU's ctypes-backed input array).
 from __future__ import annotations
 
 import numpy as np
+
+from cosim.core.port_types import FLOAT64, PortType
 
 
 class Unit:
@@ -42,6 +46,24 @@ class Unit:
 
     def __init__(self, name: str):
         self.name = name
+
+    @property
+    def input_types(self) -> tuple[PortType, ...]:
+        """The type of each input (same order as ``inputs``): float64 unless set."""
+        return getattr(self, "_input_types", None) or (FLOAT64,) * len(self.inputs)
+
+    @input_types.setter
+    def input_types(self, types) -> None:
+        self._input_types = tuple(types)
+
+    @property
+    def output_types(self) -> tuple[PortType, ...]:
+        """The type of each output (same order as ``outputs``): float64 unless set."""
+        return getattr(self, "_output_types", None) or (FLOAT64,) * len(self.outputs)
+
+    @output_types.setter
+    def output_types(self, types) -> None:
+        self._output_types = tuple(types)
 
     #: Output buffer, shape (len(outputs),); replaced by a view of the bus by bind_outputs.
     y: np.ndarray

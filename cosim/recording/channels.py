@@ -3,13 +3,15 @@
 A selector is ``"unit"`` (every output of the unit), ``"unit.port"`` (one output; the port may
 contain dots) or ``"unit.prefix*"`` (every output starting with prefix). Each selected unit is
 one MCAP topic ``/unit`` with the selected ports in the unit's port order; a unit nothing
-selects is not recorded. No selectors (None): every output of every unit.
+selects is not recorded. No selectors (None): every output of every unit; a unit without
+outputs then has nothing to record (:func:`unrecordable` says so, a warning of the run).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from cosim.core.port_types import FLOAT64, PortType, not_a_port
 from cosim.core.system import System
 
 
@@ -17,7 +19,8 @@ from cosim.core.system import System
 class ChannelSpec:
     """One recorded unit: topic ``/<unit>``, ports ``fields`` with physical ``units``, read from
     bus columns ``offset .. offset + len(fields) - 1`` (or ``columns``, one per field, when
-    given) every ``period`` steps (k % period == 0)."""
+    given) every ``period`` steps (k % period == 0). ``types``: each field's
+    cosim.core.port_types type (None: every one float64)."""
 
     unit: str
     fields: tuple[str, ...]
@@ -25,6 +28,7 @@ class ChannelSpec:
     offset: int
     period: int = 1
     columns: tuple[int, ...] | None = None
+    types: tuple[PortType, ...] | None = None
 
     def bus_columns(self) -> tuple[int, ...]:
         """The bus column of each field."""
@@ -49,6 +53,9 @@ def select(system: System, selectors: list[str] | None) -> dict[str, list[int]]:
             hits = range(len(unit.outputs))
         elif port.endswith("*"):
             hits = [i for i, p in enumerate(unit.outputs) if p.startswith(port[:-1])]
+        elif port in getattr(unit, "unsupported_ports", {}):
+            raise ValueError(f"selector {sel!r}: "
+                             + not_a_port(unit_name, port, unit.unsupported_ports[port]))
         else:
             hits = [unit.outputs.index(port)] if port in unit.outputs else []
         if not hits:
@@ -68,7 +75,20 @@ def channel_specs(system: System, selectors: list[str] | None = None) -> list[Ch
             continue
         units = tuple(u.output_units) if len(u.output_units) == len(u.outputs) \
             else ("",) * len(u.outputs)
+        types = tuple(u.output_types[i] for i in ports)
         specs.append(ChannelSpec(name, tuple(u.outputs[i] for i in ports),
                                  tuple(units[i] for i in ports), w.out_begin, u.period,
-                                 tuple(w.out_begin + i for i in ports)))
+                                 tuple(w.out_begin + i for i in ports),
+                                 None if set(types) <= {FLOAT64} else types))
     return specs
+
+
+def unrecordable(system: System, selectors: list[str] | None) -> list[str]:
+    """One warning per unit that recording everything (``selectors`` None) leaves out because
+    it has no outputs (of a type that can be a port: cosim.core.port_types)."""
+    if selectors is not None:
+        return []
+    return [f"unit {u.name!r} has nothing recordable: no outputs"
+            + (f" (its {sorted(u.unsupported_ports)} are no ports)"
+               if getattr(u, "unsupported_ports", None) else "")
+            for u in system.units if not u.outputs]

@@ -6,7 +6,9 @@ metadata: physical units, period, step_ns) and its :class:`Plan`, the byte templ
 Message record with each port's 8 value bytes at known offsets. The MCAP file writer encodes
 blocks of rows with :class:`Block` (a few strided numpy copies per chunk), the live view single
 rows with :meth:`Plan.message`; both fill the same template through the same value runs, so a
-recorded column is added in one place and the file and the live view cannot disagree.
+recorded column is added in one place and the file and the live view cannot disagree. A value
+run writes the bus's float64 values as its fields' type (cosim.recording.protobuf_schema:
+exact, since a typed port's values on the bus are values of its type).
 
 Message records: log_time = publish_time = k·step_ns, sequence = k (mod 2**32), one message per
 unit per sample of the unit (k % period == 0), units interleaved per step. A run that draws a
@@ -38,18 +40,18 @@ MESSAGE_HEAD = 31
 class Plan:
     """Encoding of channel ``id``: its Message record (uint8) with values, sequence and times 0,
     and its value slots as runs (byte offset in the record, bus column, count, byte stride,
-    column stride)."""
+    column stride, value dtype)."""
 
     id: int
     period: int
     record: np.ndarray
-    runs: tuple[tuple[int, int, int, int, int], ...]
+    runs: tuple[tuple[int, int, int, int, int, str], ...]
 
     def message(self, bus: np.ndarray) -> bytes:
         """The message data (protobuf bytes) of bus row ``bus`` (n_bus,) float64."""
         record = self.record.copy()
-        for offset, column, count, byte_stride, column_stride in self.runs:
-            _view(record, "<f8", offset, (count,), (byte_stride,))[:] = bus[
+        for offset, column, count, byte_stride, column_stride, dtype in self.runs:
+            _view(record, dtype, offset, (count,), (byte_stride,))[:] = bus[
                 column : column + count * column_stride : column_stride
             ]
         return record[MESSAGE_HEAD:].tobytes()
@@ -73,14 +75,15 @@ class Encoding:
         self.step_ns = round(step * 1e9)
         if self.step_ns <= 0:
             raise ValueError(f"step {step} s is not a positive number of nanoseconds")
-        _check_channels(channels)
+        _check_channels(channels)  # none: a valid file of metadata only
         self.topics = tuple(_topic(i, spec, self.step_ns) for i, spec in enumerate(channels, 1))
         #: the /scene topic (cosim.recording.scene.SceneTopic) or None
         self.scene = None if scene is None else scene.topic(len(self.topics) + 1, self.step_ns)
         #: steps of one super-step: the lcm of the periods (chunks start at its multiples)
         self.lcm = math.lcm(*(t.plan.period for t in self.topics))
         #: bus columns the topics read: a bus needs at least this many
-        self.width = max(max(t.spec.bus_columns(), default=-1) + 1 for t in self.topics)
+        self.width = max((max(t.spec.bus_columns(), default=-1) + 1 for t in self.topics),
+                         default=0)
 
     @property
     def records(self) -> tuple[list[Schema], list[Channel]]:
@@ -98,13 +101,20 @@ class Encoding:
 
 
 def _topic(channel_id: int, spec: ChannelSpec, step_ns: int) -> Topic:
-    data, layout = protobuf_schema.build_schema(spec.unit, spec.fields)
+    types = spec.types and tuple(map(protobuf_schema.field_type, spec.types))
+    data, layout = protobuf_schema.build_schema(spec.unit, spec.fields, types)
     schema = Schema(id=channel_id, name=layout.name, encoding="protobuf", data=data)
     metadata = {
         "units": json.dumps(dict(zip(spec.fields, spec.units))),
         "period": str(spec.period),
         "step_ns": str(step_ns),
     }
+    if spec.types:  # the port types (the reader's column dtypes), enumerations' items
+        metadata["types"] = json.dumps({f: t.name for f, t in zip(spec.fields, spec.types)})
+        enums = {f: {"type": t.enum, "items": dict(t.items)}
+                 for f, t in zip(spec.fields, spec.types) if t.kind == "enum"}
+        if enums:
+            metadata["enums"] = json.dumps(enums)
     channel = Channel(id=channel_id, topic="/" + spec.unit, message_encoding="protobuf",
                       metadata=metadata, schema_id=channel_id)
     return Topic(spec, schema, channel, plan(channel_id, spec, layout))
@@ -116,23 +126,25 @@ def plan(channel_id: int, spec: ChannelSpec, layout: protobuf_schema.Layout) -> 
         "<BQHIQQ", Opcode.MESSAGE, MESSAGE_HEAD - 9 + len(layout.template), channel_id, 0, 0, 0
     )
     record = np.frombuffer(head + layout.template, np.uint8)
-    slots = [(MESSAGE_HEAD + int(s), column[p]) for s, p in zip(layout.slots, layout.ports)]
+    slots = [(MESSAGE_HEAD + int(s), column[p], d)
+             for s, p, d in zip(layout.slots, layout.ports, layout.dtypes)]
     return Plan(channel_id, spec.period, record, _runs(slots))
 
 
-def _runs(slots: list[tuple[int, int]]) -> tuple[tuple[int, int, int, int, int], ...]:
-    """Merge (byte offset, column) pairs into runs of constant byte and column strides."""
-    runs: list[tuple[int, int, int, int, int]] = []
-    for offset, column in slots:
-        if runs:
-            o0, c0, n, do, dc = runs[-1]
+def _runs(slots: list[tuple[int, int, str]]) -> tuple[tuple[int, int, int, int, int, str], ...]:
+    """Merge (byte offset, column, dtype) triples into runs of one dtype and constant byte and
+    column strides."""
+    runs: list[tuple[int, int, int, int, int, str]] = []
+    for offset, column, dtype in slots:
+        if runs and runs[-1][5] == dtype:
+            o0, c0, n, do, dc, _ = runs[-1]
             if n == 1 and column > c0:
-                runs[-1] = (o0, c0, 2, offset - o0, column - c0)
+                runs[-1] = (o0, c0, 2, offset - o0, column - c0, dtype)
                 continue
             if n > 1 and (offset, column) == (o0 + n * do, c0 + n * dc):
-                runs[-1] = (o0, c0, n + 1, do, dc)
+                runs[-1] = (o0, c0, n + 1, do, dc, dtype)
                 continue
-        runs.append((offset, column, 1, 8, 1))
+        runs.append((offset, column, 1, 8, 1, dtype))
     return tuple(runs)
 
 
@@ -174,11 +186,11 @@ class Block:
                     _view(out, "<u8", col + 15, (n, 2), (size, 8)),
                 )
             )
-            for o, c, count, do, dc in plan.runs:
+            for o, c, count, do, dc, dtype in plan.runs:
                 src = _view(
                     self.bus, "<f8", (r * width + c) * 8, (n, count), (L * width * 8, dc * 8)
                 )
-                self.copies.append((_view(out, "<f8", col + o, (n, count), (size, do)), src))
+                self.copies.append((_view(out, dtype, col + o, (n, count), (size, do)), src))
         column = {(plan.id, r): col for plan, r, col in places}
         self.index_offsets = {
             p.id: np.array(
@@ -218,8 +230,6 @@ class Block:
 
 
 def _check_channels(channels: Sequence[ChannelSpec]) -> None:
-    if not channels:
-        raise ValueError("no channels to record")
     if len({c.unit for c in channels}) != len(channels):
         raise ValueError("unit names are not unique")
     if len(channels) > 0xFFFF:

@@ -1,8 +1,13 @@
-"""Protobuf schemas for recorded units: one message of ``double`` fields per unit.
+"""Protobuf schemas for recorded units: one message per unit, one field per port, typed.
 
 A dotted port name becomes a nested message, so port ``lie.xi_q_2`` of unit ``plant`` is the
 Foxglove message path ``/plant.lie.xi_q_2``. Every field is always written (zeros too), so the
-encoding of a unit's message is a fixed byte template with one 8-byte little-endian slot per port.
+encoding of a unit's message is a fixed byte template with one little-endian slot per port.
+So that the slots keep their width whatever the value, the field types are the fixed-width
+ones (:data:`FIELD_TYPES`): float64 → ``double``, float32 → ``float``, int8…int32 →
+``sfixed32``, uint8…uint32 → ``fixed32``, int64 → ``sfixed64``, uint64 → ``fixed64``,
+an enumeration → ``sfixed32`` (``sfixed64`` if an item's value needs it), bool → ``bool``
+(a one-byte varint, 0 or 1). Foxglove shows each as an integer, a float or a Boolean.
 """
 
 from __future__ import annotations
@@ -19,8 +24,29 @@ from cosim.core.schema import IDENTIFIER
 PACKAGE = "flexcosim"
 _IDENTIFIER = re.compile(IDENTIFIER + r"\Z")  # unit names are checked by the same rule
 
-#: A message tree: (field name, field number, subtree or None for a ``double`` leaf) per field.
-Tree = list[tuple[str, int, "Tree | None"]]
+#: A message tree: (field name, field number, subtree, or a FieldDescriptor TYPE_* for a
+#: leaf) per field.
+Tree = list[tuple[str, int, "Tree | int"]]
+
+_F = FieldDescriptor
+#: Per leaf field type: (wire type, bytes of the value, numpy dtype of the value).
+WIRE = {_F.TYPE_DOUBLE: (1, 8, "<f8"), _F.TYPE_FLOAT: (5, 4, "<f4"),
+        _F.TYPE_SFIXED32: (5, 4, "<i4"), _F.TYPE_FIXED32: (5, 4, "<u4"),
+        _F.TYPE_SFIXED64: (1, 8, "<i8"), _F.TYPE_FIXED64: (1, 8, "<u8"),
+        _F.TYPE_BOOL: (0, 1, "u1")}
+#: The field type of each port type (cosim.core.port_types names; enum: :func:`field_type`).
+FIELD_TYPES = {"float64": _F.TYPE_DOUBLE, "float32": _F.TYPE_FLOAT, "bool": _F.TYPE_BOOL,
+               **{f"int{b}": _F.TYPE_SFIXED32 for b in (8, 16, 32)},
+               **{f"uint{b}": _F.TYPE_FIXED32 for b in (8, 16, 32)},
+               "int64": _F.TYPE_SFIXED64, "uint64": _F.TYPE_FIXED64}
+
+
+def field_type(port_type) -> int:
+    """The FieldDescriptor TYPE_* recording a port of cosim.core.port_types ``port_type``."""
+    if port_type.kind == "enum":
+        small = port_type.items and all(-2**31 <= v < 2**31 for _, v in port_type.items)
+        return _F.TYPE_SFIXED32 if small else _F.TYPE_SFIXED64
+    return FIELD_TYPES[port_type.name]
 
 
 @dataclass(frozen=True, eq=False)
@@ -28,19 +54,28 @@ class Layout:
     """Fixed encoding of one message type.
 
     ``ports``: dotted leaf names in encoding order; ``template``: the encoded message with all
-    values 0.0; ``slots``: (len(ports),) int64 byte offset of each leaf's double in ``template``.
+    values 0; ``slots``: (len(ports),) int64 byte offset of each leaf's value in ``template``;
+    ``dtypes``: each value's numpy dtype ("<f8", "<i4", "u1", …, :data:`WIRE`).
     """
 
     name: str
     ports: tuple[str, ...]
     template: bytes
     slots: np.ndarray
+    dtypes: tuple[str, ...]
+
+    @property
+    def sizes(self) -> np.ndarray:
+        """(len(ports),) int64 bytes of each value."""
+        return np.array([np.dtype(d).itemsize for d in self.dtypes], np.int64)
 
 
-def build_schema(unit: str, ports: tuple[str, ...]) -> tuple[bytes, Layout]:
-    """Serialized FileDescriptorSet and layout of message ``flexcosim.<unit>`` with ``ports``."""
+def build_schema(unit: str, ports: tuple[str, ...],
+                 types: tuple[int, ...] | None = None) -> tuple[bytes, Layout]:
+    """Serialized FileDescriptorSet and layout of message ``flexcosim.<unit>`` with ``ports``
+    of field ``types`` (FieldDescriptor TYPE_* per port; None: every one ``double``)."""
     _check_identifier(unit)
-    tree = _tree_of_ports(ports)
+    tree = _tree_of_ports(ports, types or (_F.TYPE_DOUBLE,) * len(ports))
     file = descriptor_pb2.FileDescriptorProto(
         name=f"{PACKAGE}/{unit}.proto", package=PACKAGE, syntax="proto3"
     )
@@ -63,15 +98,15 @@ def message_class(descriptor: Descriptor) -> type:
 
 
 def layout_of(descriptor: Descriptor) -> Layout:
-    """Layout of a message whose fields are all singular ``double`` or such nested messages."""
+    """Layout of a message whose fields are all singular fields of the :data:`WIRE` types or
+    such nested messages."""
     return _layout(descriptor.full_name, _tree_of_descriptor(descriptor))
 
 
 def _layout(name: str, tree: Tree) -> Layout:
     template, slots = _encode(tree)
-    return Layout(
-        name, tuple(p for p, _ in slots), template, np.array([o for _, o in slots], np.int64)
-    )
+    return Layout(name, tuple(p for p, _, _ in slots), template,
+                  np.array([o for _, o, _ in slots], np.int64), tuple(d for _, _, d in slots))
 
 
 def _check_identifier(name: str) -> None:
@@ -79,26 +114,26 @@ def _check_identifier(name: str) -> None:
         raise ValueError(f"{name!r} is not a protobuf identifier ({IDENTIFIER})")
 
 
-def _tree_of_ports(ports: tuple[str, ...]) -> Tree:
-    """Nested tree of dotted port names, fields numbered 1, 2, ... in order of first appearance."""
+def _tree_of_ports(ports: tuple[str, ...], types: tuple[int, ...]) -> Tree:
+    """Nested tree of dotted port names (leaves: their field ``types``), fields numbered 1,
+    2, ... in order of first appearance."""
     root: dict = {}
-    for port in ports:
+    for port, kind in zip(ports, types):
         *groups, leaf = port.split(".")
         node = root
         for group in groups:
             _check_identifier(group)
             node = node.setdefault(group, {})
-            if node is None:
+            if not isinstance(node, dict):
                 raise ValueError(f"port {port!r}: {group!r} is both a port and a group")
         _check_identifier(leaf)
         if leaf in node:
             raise ValueError(f"port {port!r} is duplicated or is also a group")
-        node[leaf] = None
+        node[leaf] = kind
 
     def numbered(node: dict) -> Tree:
-        return [
-            (k, i + 1, None if v is None else numbered(v)) for i, (k, v) in enumerate(node.items())
-        ]
+        return [(k, i + 1, numbered(v) if isinstance(v, dict) else v)
+                for i, (k, v) in enumerate(node.items())]
 
     return numbered(root)
 
@@ -108,12 +143,13 @@ def _tree_of_descriptor(descriptor: Descriptor) -> Tree:
     for field in descriptor.fields:
         if field.is_repeated:
             raise ValueError(f"{field.full_name}: repeated fields are not supported")
-        if field.type == FieldDescriptor.TYPE_DOUBLE:
-            tree.append((field.name, field.number, None))
+        if field.type in WIRE:
+            tree.append((field.name, field.number, field.type))
         elif field.type == FieldDescriptor.TYPE_MESSAGE:
             tree.append((field.name, field.number, _tree_of_descriptor(field.message_type)))
         else:
-            raise ValueError(f"{field.full_name}: only double and message fields are supported")
+            raise ValueError(f"{field.full_name}: only double, float, (s)fixed32/64, bool and "
+                             "message fields are supported")
     return tree
 
 
@@ -124,8 +160,8 @@ def _descriptor_proto(name: str, tree: Tree, scope: str) -> descriptor_pb2.Descr
         field = message.field.add(
             name=field_name, number=number, label=FieldDescriptor.LABEL_OPTIONAL
         )
-        if subtree is None:
-            field.type = FieldDescriptor.TYPE_DOUBLE
+        if not isinstance(subtree, list):
+            field.type = subtree
         else:
             type_name = f"{field_name[0].upper()}{field_name[1:]}Msg"
             message.nested_type.append(
@@ -136,19 +172,22 @@ def _descriptor_proto(name: str, tree: Tree, scope: str) -> descriptor_pb2.Descr
     return message
 
 
-def _encode(tree: Tree) -> tuple[bytes, list[tuple[str, int]]]:
-    """Protobuf encoding of ``tree`` with every double 0.0, and (dotted leaf, byte offset) pairs."""
+def _encode(tree: Tree) -> tuple[bytes, list[tuple[str, int, str]]]:
+    """Protobuf encoding of ``tree`` with every value 0, and (dotted leaf, byte offset, numpy
+    dtype) triples."""
     out = bytearray()
-    slots: list[tuple[str, int]] = []
+    slots: list[tuple[str, int, str]] = []
     for name, number, subtree in sorted(tree, key=lambda f: f[1]):
-        if subtree is None:
-            out += varint(number << 3 | 1)  # wire type 1: 64-bit
-            slots.append((name, len(out)))
-            out += bytes(8)
+        if not isinstance(subtree, list):
+            wire, size, dtype = WIRE[subtree]  # 1: 64-bit, 5: 32-bit, 0: varint (bool 0/1)
+            out += varint(number << 3 | wire)
+            slots.append((name, len(out), dtype))
+            out += bytes(size)
         else:
             body, inner = _encode(subtree)
             out += varint(number << 3 | 2) + varint(len(body))  # wire type 2: length-delimited
-            slots += [(f"{name}.{leaf}", len(out) + offset) for leaf, offset in inner]
+            slots += [(f"{name}.{leaf}", len(out) + offset, dtype)
+                      for leaf, offset, dtype in inner]
             out += body
     return bytes(out), slots
 

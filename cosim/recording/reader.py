@@ -9,6 +9,10 @@ chunk) and costs no more than an indexed read, since every chunk is read anyway.
 fixed layout (every field written) decode as numpy views; others decode one by one with
 protobuf. Damaged parts (a chunk failing its CRC, a garbage record length) raise
 DamagedFileError naming them, or, given a ``damage`` list, are listed there and skipped.
+
+Columns are typed: a port recorded with its type (the channel's "types" metadata, written for
+a unit with ports other than float64) reads as that numpy dtype (int8 … uint64, float32, bool;
+an enumeration as its recorded integer), every other one as float64.
 """
 
 from __future__ import annotations
@@ -34,23 +38,24 @@ if TYPE_CHECKING:
 
 
 def read(path: str | PathLike, damage: list[Damage] | None = None) -> dict[str, pd.DataFrame]:
-    """Unit -> pandas DataFrame indexed by time "t" [s], one float64 column per port (dotted
-    names). ``damage``: see the module docstring."""
+    """Unit -> pandas DataFrame indexed by time "t" [s], one column per port (dotted names)
+    of the port's dtype (module docstring). ``damage``: see the module docstring."""
     import pandas as pd  # here only: the numpy readers and the CLI start without it
     return {
-        unit: pd.DataFrame(values, index=pd.Index(t, name="t"), columns=list(ports))
+        unit: pd.DataFrame(dict(zip(ports, values)), index=pd.Index(t, name="t"),
+                           columns=list(ports))
         for unit, (t, _, ports, values) in _read(path, damage).items()
     }
 
 
 def read_arrays(path: str | PathLike,
                 damage: list[Damage] | None = None) -> dict[str, dict[str, np.ndarray]]:
-    """Unit -> {"t": (m,) float64 s, "k": (m,) int64 step index, port: (m,) float64}."""
+    """Unit -> {"t": (m,) float64 s, "k": (m,) int64 step index, port: (m,) of its dtype}."""
     out = {}
     for unit, (t, k, ports, values) in _read(path, damage).items():
         if {"t", "k"} & set(ports):
             raise ValueError(f"unit {unit!r} has a port named 't' or 'k'; use read()")
-        out[unit] = {"t": t, "k": k, **{p: values[:, i].copy() for i, p in enumerate(ports)}}
+        out[unit] = {"t": t, "k": k, **dict(zip(ports, values))}
     return out
 
 
@@ -73,7 +78,8 @@ def checked_scan(path, found: Scan, damage: list[Damage] | None) -> Scan:
 def _read(
     path: str | PathLike, damage: list[Damage] | None
 ) -> dict[str, tuple[np.ndarray, np.ndarray, tuple[str, ...], np.ndarray]]:
-    """Unit -> (t (m,) float64 s, k (m,) int64, ports, values (m, len(ports)) float64), by time."""
+    """Unit -> (t (m,) float64 s, k (m,) int64, ports, values: one (m,) array per port, of
+    its dtype), by time."""
     found = checked_scan(path, scan(path, messages=True), damage)
     out = {}
     for channel_id, channel in found.channels.items():
@@ -98,9 +104,17 @@ def _read(
         step_ns = channel.metadata.get("step_ns")
         k = log_time // int(step_ns) if step_ns else sequence[order]
         ports = _port_order(channel, layout.ports)
-        columns = [layout.ports.index(p) for p in ports]
-        out[channel.topic.removeprefix("/")] = (log_time / 1e9, k, ports, values[order][:, columns])
+        types = json.loads(channel.metadata.get("types", "{}"))
+        columns = [_typed(values[layout.ports.index(p)][order], types.get(p)) for p in ports]
+        out[channel.topic.removeprefix("/")] = (log_time / 1e9, k, ports, columns)
     return out
+
+
+def _typed(column: np.ndarray, port_type: str | None) -> np.ndarray:
+    """``column`` as the dtype of its recorded port type (an enumeration, None: as read)."""
+    if port_type is None or port_type == "enum":
+        return column
+    return column.astype(np.bool_ if port_type == "bool" else port_type)
 
 
 def _port_order(channel: Channel, ports: tuple[str, ...]) -> tuple[str, ...]:
@@ -112,8 +126,9 @@ def _port_order(channel: Channel, ports: tuple[str, ...]) -> tuple[str, ...]:
 def _decode_fixed(
     parts, layout: protobuf_schema.Layout
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(sequence, log_time) (m,) int64 and values (m, ports) float64 read as numpy views, or None
-    unless every message is ``layout.template`` with its slots filled."""
+    """(sequence, log_time) (m,) int64 and values (one (m,) array per port, of its field's
+    dtype) read as numpy views, or None unless every message is ``layout.template`` with its
+    slots filled."""
     size = MESSAGE_HEAD + len(layout.template)
     rows = [np.empty((0, size), np.uint8)]
     for data, offsets in parts:
@@ -125,30 +140,32 @@ def _decode_fixed(
     records = np.concatenate(rows)
     template = np.frombuffer(layout.template, np.uint8)
     fixed = np.ones(template.size, bool)
-    fixed[(layout.slots[:, None] + np.arange(8)).ravel()] = False
+    for slot, size in zip(layout.slots, layout.sizes):
+        fixed[slot:slot + size] = False
     edges = np.flatnonzero(np.diff(np.concatenate([[0], fixed, [0]]).astype(np.int8)))
     for a, b in edges.reshape(-1, 2):  # runs of tag and length bytes
         if (records[:, MESSAGE_HEAD + a : MESSAGE_HEAD + b] != template[a:b]).any():
             return None
-    values = np.empty((len(records), len(layout.slots)))
-    if len(records):
-        for i, slot in enumerate(layout.slots):
-            values[:, i] = _column(records, "<f8", MESSAGE_HEAD + int(slot))
-        return _column(records, "<u4", 11), _column(records, "<u8", 15), values
-    return np.empty(0, np.int64), np.empty(0, np.int64), values
+    values = [_column(records, d, MESSAGE_HEAD + int(s))
+              for s, d in zip(layout.slots, layout.dtypes)]
+    return (_column(records, "<u4", 11).astype(np.int64),
+            _column(records, "<u8", 15).astype(np.int64), values)
 
 
 def _column(records: np.ndarray, dtype: str, offset: int) -> np.ndarray:
-    """Field at byte ``offset`` of each row of ``records`` (m, size) uint8, as int64 or float64."""
+    """Field at byte ``offset`` of each row of ``records`` (m, size) uint8, as a native-order
+    array of ``dtype``."""
     m, size = records.shape
+    if not m:
+        return np.empty(0, np.dtype(dtype).newbyteorder("="))
     field = np.ndarray((m,), dtype, buffer=records, offset=offset, strides=(size,))
-    return field.astype(np.float64 if dtype == "<f8" else np.int64)
+    return field.astype(np.dtype(dtype).newbyteorder("="))
 
 
 def _decode_each(
     parts, layout: protobuf_schema.Layout, descriptor
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Like :func:`_decode_fixed`, parsing each message with protobuf (unset fields read 0.0)."""
+    """Like :func:`_decode_fixed`, parsing each message with protobuf (unset fields read 0)."""
     cls = protobuf_schema.message_class(descriptor)
     paths = [p.split(".") for p in layout.ports]
     sequence, log_time, values = [], [], []
@@ -159,9 +176,7 @@ def _decode_each(
             sequence.append(seq)
             log_time.append(t)
             values.append([reduce(getattr, path, message) for path in paths])
-    shape = (len(values), len(paths))
-    return (
-        np.array(sequence, np.int64),
-        np.array(log_time, np.int64),
-        np.array(values, np.float64).reshape(shape),
-    )
+    rows = np.array(values, object).reshape(len(values), len(paths))
+    return (np.array(sequence, np.int64), np.array(log_time, np.int64),
+            [rows[:, i].astype(np.dtype(d).newbyteorder("=")) for i, d in
+             enumerate(layout.dtypes)])
