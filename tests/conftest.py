@@ -27,3 +27,17 @@ def plant_fmus(fresh_fmu_cache):
     def build(plant_id: str, fmi_version: int = 2):
         return plant_fmu(plant_id, fmi_version=fmi_version)
     return build
+
+
+@pytest.fixture(scope="session")
+def built_test_fmu(tmp_path_factory):
+    """A function (model, fmi_version) -> FMU path of the hand-written test FMUs (tests/fmus:
+    bouncing_ball, stair, typed_feedthrough, dahlquist_input); each is built once per session."""
+    from functools import cache
+    from fmus.build import build_test_fmu
+    directory = tmp_path_factory.mktemp("test-fmus")
+
+    @cache
+    def build(model: str, fmi_version: int = 3):
+        return build_test_fmu(model, fmi_version, directory)
+    return build

@@ -1,0 +1,234 @@
+"""Build the test FMUs: ``build_test_fmu(model, fmi_version, dest_dir) -> Path``.
+
+From a model's declaration (declarations.py) this writes the generated C header
+(value references, variable table, start values, state and event-indicator lists) and
+modelDescription.xml, copies the framework (framework/*.c, fmu.h) and the model's C file
+(models/<name>.c) into the FMU's sources/, compiles them with gcc (the project's strict flags,
+fmu_src.export.build.compile_binary) and zips the FMU. Each FMU has both model exchange and
+co-simulation.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+import uuid
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from fmu_src.export.build import binary_path, compile_binary, zip_fmu
+
+from fmus.declarations import FMI2_TYPES, MODELS, TestModel, Variable
+
+HERE = Path(__file__).parent
+FRAMEWORK = ("fmu.h", "core.c")
+LAYERS = {2: "fmi2.c", 3: "fmi3.c"}
+#: The union member (framework/fmu.h Value) holding each type.
+MEMBERS = {"Float64": "f64", "Float32": "f32", "Int8": "i8", "UInt8": "u8", "Int16": "i16",
+           "UInt16": "u16", "Int32": "i32", "UInt32": "u32", "Int64": "i64", "UInt64": "u64",
+           "Boolean": "b", "Enumeration": "i64", "Binary": "bin"}
+CAUSALITIES = {"independent": "C_INDEPENDENT", "parameter": "C_PARAMETER", "input": "C_INPUT",
+               "output": "C_OUTPUT", "local": "C_LOCAL"}
+
+
+def build_test_fmu(model: str, fmi_version: int, dest_dir: Path | str) -> Path:
+    """Build test FMU ``model`` (a key of declarations.MODELS) for FMI ``fmi_version`` (2 or
+    3) as ``dest_dir/<model>-fmi<version>.fmu``; returns its path."""
+    if model not in MODELS:
+        raise ValueError(f"test FMU {model!r}: expected one of {', '.join(MODELS)}")
+    if fmi_version not in LAYERS:
+        raise ValueError(f"test FMU {model!r}: fmi_version {fmi_version!r}, expected 2 or 3")
+    declared = MODELS[model]
+    with tempfile.TemporaryDirectory(prefix="test-fmu-") as tmp:
+        root = Path(tmp)
+        sources = root / "sources"
+        sources.mkdir()
+        token = _token(declared, fmi_version)
+        for name in (*FRAMEWORK, LAYERS[fmi_version]):
+            (sources / name).write_text((HERE / "framework" / name).read_text())
+        (sources / f"{model}.c").write_text((HERE / "models" / f"{model}.c").read_text())
+        (sources / "variables.h").write_text(variables_header(declared, fmi_version, token))
+        (sources / "all.c").write_text(
+            "".join(f'#include "{name}"\n' for name in
+                    ("variables.h", f"{model}.c", "core.c", LAYERS[fmi_version])))
+        xml = (model_description_2 if fmi_version == 2 else model_description_3)(declared, token)
+        (root / "modelDescription.xml").write_text(xml)
+        compile_binary(sources, binary_path(root, model, fmi_version))
+        return zip_fmu(root, Path(dest_dir) / f"{model}-fmi{fmi_version}.fmu")
+
+
+def _token(model: TestModel, fmi_version: int) -> str:
+    digest = hashlib.sha256(f"{model!r} FMI {fmi_version}".encode())
+    for path in (*(HERE / "framework" / n for n in (*FRAMEWORK, LAYERS[fmi_version])),
+                 HERE / "models" / f"{model.name}.c", Path(__file__)):
+        digest.update(path.read_bytes())
+    return "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
+
+
+def _c_start(v: Variable, target: str) -> str:
+    """C statements giving ``target`` (a Value lvalue) the start value of ``v``."""
+    member = f"{target}.{MEMBERS[v.type]}"
+    if v.type == "Binary":
+        return "".join(f" {member}.bytes[{i}] = {b};" for i, b in enumerate(v.start)) + \
+            f" {member}.size = {len(v.start)};"
+    if v.type == "Boolean":
+        return f" {member} = {'true' if v.start else 'false'};"
+    if v.type.startswith(("Float",)):
+        return f" {member} = {float(v.start)!r};"
+    suffix = "UINT64_C" if v.type.startswith("U") else "INT64_C"
+    value = f"({suffix}({v.start + 1}) - 1)" if v.start < 0 else f"{suffix}({v.start})"
+    return f" {member} = {value};"
+
+
+def variables_header(model: TestModel, fmi_version: int, token: str) -> str:
+    """The generated ``variables.h`` for FMI ``fmi_version``."""
+    present = dict(model.variables_of(fmi_version))
+    states = model.states(fmi_version)
+    indicators = [model.value_reference(n) for n in model.event_indicators]
+    refs = ", ".join(f"VR_{v.c_name} = {vr}" for vr, v in enumerate(model.variables))
+
+    def table(name, entries):
+        return (f"static const unsigned {name}[{len(entries)} + 1] = "
+                f"{{{', '.join(map(str, entries)) or '0'}}};\n")
+
+    rows = ",\n".join(
+        f'    {{"{v.name}", T_{v.type.upper()}, {CAUSALITIES[v.causality]}, '
+        f'{"true" if v.start is not None else "false"}}}' if vr in present else
+        "    {NULL, T_FLOAT64, C_LOCAL, false}" for vr, v in enumerate(model.variables))
+    starts = "".join(_c_start(v, f"v[{vr}]") + "\n" for vr, v in present.items()
+                     if v.start is not None)
+    return (f"/* Generated by tests/fmus/build.py from declarations.py: do not edit. */\n"
+            f"#define FMI_VERSION {fmi_version}\n"
+            f'#define INSTANTIATION_TOKEN "{token}"\n'
+            f"#define N_VARIABLES {len(model.variables)}\n"
+            f"#define N_STATES {len(states)}\n"
+            f"#define N_EVENT_INDICATORS {len(indicators)}\n"
+            f"#define FIXED_SOLVER_STEP {model.solver_step!r}\n"
+            f"enum {{ {refs} }};\n"
+            '#include "fmu.h"\n'
+            "/* The counts as variables: loops over zero of them compile without warnings. */\n"
+            "static const size_t n_states = N_STATES, n_event_indicators = N_EVENT_INDICATORS;\n"
+            f"static const VarInfo VARIABLES[N_VARIABLES] = {{\n{rows}\n}};\n"
+            + table("STATE_VRS", [model.value_reference(s.name) for s, _ in states])
+            + table("DERIVATIVE_VRS", [model.value_reference(d.name) for _, d in states])
+            + table("EVENT_INDICATOR_VRS", indicators)
+            + f"static void set_start_values(Value *v) {{\n{starts}}}\n")
+
+
+def _xml_start(v: Variable) -> str:
+    if v.type == "Boolean":
+        return "true" if v.start else "false"
+    if v.type.startswith("Float"):
+        return repr(float(v.start))
+    return str(v.start)
+
+
+def _initial(v: Variable) -> str | None:
+    if v.causality in ("input", "independent"):
+        return None
+    return "exact" if v.start is not None else "calculated"
+
+
+def _attributes(**attrs) -> str:
+    return "".join(f" {k}={quoteattr(str(a))}" for k, a in attrs.items() if a is not None)
+
+
+def _initial_unknowns(model: TestModel, fmi_version: int) -> list[Variable]:
+    """Outputs and state derivatives calculated in initialization, in declaration order."""
+    return [v for _, v in model.variables_of(fmi_version)
+            if (v.causality == "output" and v.start is None) or v.derivative_of]
+
+
+def _header(model: TestModel, fmi_version: int, token: str, extra: str) -> str:
+    key = "guid" if fmi_version == 2 else "instantiationToken"
+    cs = _attributes(modelIdentifier=model.name, canHandleVariableCommunicationStepSize="true",
+                     hasEventMode="false" if fmi_version == 3 else None)
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription'
+            + _attributes(fmiVersion=f"{fmi_version}.0", modelName=model.name,
+                          description=model.description, generationTool="flexcosim test FMUs")
+            + f" {key}={quoteattr(token)} variableNamingConvention=\"structured\"{extra}>\n"
+            + f"  <ModelExchange{_attributes(modelIdentifier=model.name)}/>\n"
+            + f"  <CoSimulation{cs}/>\n")
+
+
+def _experiment(model: TestModel) -> str:
+    return (f'  <DefaultExperiment startTime="0" stopTime="{model.stop_time!r}" '
+            f'stepSize="{model.step!r}"/>\n')
+
+
+def model_description_2(model: TestModel, token: str) -> str:
+    """modelDescription.xml of the FMI 2.0 FMU."""
+    variables = model.variables_of(2)
+    index = {v.name: i + 1 for i, (_, v) in enumerate(variables)}
+    types = "".join(
+        f'    <SimpleType name="{name}"><Enumeration>'
+        + "".join(f'<Item name="{item}" value="{value}"/>' for item, value in items)
+        + "</Enumeration></SimpleType>\n" for name, items in model.enumerations.items())
+    out = _header(model, 2, token, f' numberOfEventIndicators="{len(model.event_indicators)}"')
+    if types:
+        out += f"  <TypeDefinitions>\n{types}  </TypeDefinitions>\n"
+    out += _experiment(model) + "  <ModelVariables>\n"
+    for vr, v in variables:
+        element = _attributes(
+            declaredType=next(iter(model.enumerations)) if v.type == "Enumeration" else None,
+            start=_xml_start(v) if v.start is not None else None,
+            derivative=index[v.derivative_of] if v.derivative_of else None)
+        out += (f"    <ScalarVariable{_attributes(name=v.name, valueReference=vr)}"
+                f"{_attributes(description=v.description or None, causality=v.causality)}"
+                f"{_attributes(variability=v.variability, initial=_initial(v))}>"
+                f"<{FMI2_TYPES[v.type]}{element}/></ScalarVariable>\n")
+
+    def unknowns(vs, deps=False):
+        return "".join(
+            f'      <Unknown index="{index[v.name]}"'
+            + (_attributes(dependencies=" ".join(str(index[d]) for d in v.depends_on))
+               if deps and v.depends_on is not None else "") + "/>\n" for v in vs)
+    outputs = [v for _, v in variables if v.causality == "output"]
+    derivatives = [v for _, v in variables if v.derivative_of]
+    out += "  </ModelVariables>\n  <ModelStructure>\n"
+    for element, vs, deps in (("Outputs", outputs, True), ("Derivatives", derivatives, False),
+                              ("InitialUnknowns", _initial_unknowns(model, 2), False)):
+        if vs:
+            out += f"    <{element}>\n{unknowns(vs, deps)}    </{element}>\n"
+    return out + "  </ModelStructure>\n</fmiModelDescription>\n"
+
+
+def model_description_3(model: TestModel, token: str) -> str:
+    """modelDescription.xml of the FMI 3.0 FMU."""
+    variables = model.variables_of(3)
+    types = "".join(
+        f'    <EnumerationType name="{name}">'
+        + "".join(f'<Item name="{item}" value="{value}"/>' for item, value in items)
+        + "</EnumerationType>\n" for name, items in model.enumerations.items())
+    out = _header(model, 3, token, "")
+    if types:
+        out += f"  <TypeDefinitions>\n{types}  </TypeDefinitions>\n"
+    out += _experiment(model) + "  <ModelVariables>\n"
+    for vr, v in variables:
+        binary = v.type == "Binary"
+        attrs = (_attributes(name=v.name, valueReference=vr,
+                             description=v.description or None, causality=v.causality,
+                             variability=v.variability, initial=_initial(v))
+                 + _attributes(
+                     declaredType=next(iter(model.enumerations)) if v.type == "Enumeration"
+                     else None,
+                     start=_xml_start(v) if v.start is not None and not binary else None,
+                     derivative=model.value_reference(v.derivative_of) if v.derivative_of
+                     else None))
+        if binary:
+            out += (f"    <Binary{attrs}><Start value=\"{bytes(v.start).hex()}\"/>"
+                    "</Binary>\n")
+        else:
+            out += f"    <{v.type}{attrs}/>\n"
+    out += "  </ModelVariables>\n  <ModelStructure>\n"
+    for v in (v for _, v in variables if v.causality == "output"):
+        deps = (" ".join(str(model.value_reference(d)) for d in v.depends_on)
+                if v.depends_on is not None else None)
+        out += f"    <Output{_attributes(valueReference=model.value_reference(v.name), dependencies=deps)}/>\n"
+    for v in (v for _, v in variables if v.derivative_of):
+        out += f'    <ContinuousStateDerivative valueReference="{model.value_reference(v.name)}"/>\n'
+    for v in _initial_unknowns(model, 3):
+        out += f'    <InitialUnknown valueReference="{model.value_reference(v.name)}"/>\n'
+    for name in model.event_indicators:
+        out += f'    <EventIndicator valueReference="{model.value_reference(name)}"/>\n'
+    return out + "  </ModelStructure>\n</fmiModelDescription>\n"
