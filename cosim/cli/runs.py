@@ -50,6 +50,8 @@ def run(args) -> int:
 
 def _summary(result) -> None:
     from cosim.recording.reader import read_arrays
+    for warning in result.warnings:
+        print(f"warning: {warning}")
     print(f"{result.status}: {result.reason}")
     print(f"{result.steps} steps of {result.step * 1e3:g} ms in {result.wall_time:.2f} s "
           f"({result.us_per_step:.2f} us/step, loop in {result.loop}: {result.loop_reason}) "

@@ -25,6 +25,7 @@ the loop reads after each step, so a signal can never cut a step or the file's b
 from __future__ import annotations
 
 import json
+import logging
 import signal
 import sys
 import threading
@@ -39,12 +40,13 @@ from cosim.core.native_library import LoopError, library
 from cosim.core.native_loop import python_units, run_compiled
 from cosim.core.system import System
 from cosim.core.unit import Unit
-from cosim.recording.channels import channel_specs
+from cosim.recording.channels import channel_specs, unrecordable
 from cosim.recording.output import Output
 from cosim.recording.sink import Sink, StepCounter, fan_out
 from cosim.recording.writer import Recorder, WriteError
 from fmu_src.conventions import DEFAULT_STEP
 
+_log = logging.getLogger(__name__)
 _SIGNALS = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
 
 
@@ -65,6 +67,8 @@ class RunResult:
     signal: int | None = None
     loop: str = "Python"
     loop_reason: str = ""
+    #: warnings of the run (a unit with nothing recordable, FMU variables that are no ports)
+    warnings: tuple[str, ...] = ()
 
     def read(self):
         """{unit: pandas DataFrame indexed by time [s]} of the recorded file."""
@@ -132,6 +136,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
                                               f"unit {held[0]!r} has period > 1")
         n_steps = schema.step_count(stop_time, step)
         specs = channel_specs(system, record)
+        warnings = _warnings(system, record)
         scene_rate = schema.SCENE_RATE.check(scene_rate)
         scene = None
         if scene_rate and (output is not None or live is not None):
@@ -188,7 +193,9 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
         wall = _time.perf_counter() - started
         try:
             sink.close(status, reason, {"wall_time_s": f"{wall:.3f}", "loop": path,
-                                        "loop_reason": path_reason, **_advisories(system)})
+                                        "loop_reason": path_reason, **_advisories(system),
+                                        **({"warnings": json.dumps(warnings)} if warnings
+                                           else {})})
         except BaseException as exc:  # the file writer failed at its end
             if exc is not error:
                 status, reason, error = "error", _describe_error(exc, system), exc
@@ -207,7 +214,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
         interrupted_by = signals.received[0] if status == "interrupted" else None
     where = None if target is None else target.path if recorder.finalized else target.partial
     return RunResult(where, status, reason, steps, stop_time, step, wall, error, interrupted_by,
-                     path, path_reason)
+                     path, path_reason, tuple(warnings))
 
 
 def _loop_path(system: System, loop: str) -> tuple[str, str]:
@@ -223,6 +230,16 @@ def _loop_path(system: System, loop: str) -> tuple[str, str]:
     except LoopError as exc:
         return "Python", str(exc)
     return "C", "every unit is compiled"
+
+
+def _warnings(system: System, record: list[str] | None) -> list[str]:
+    """The run's warnings, logged (logger ``cosim.core.master``): FMU variables that are no
+    ports (``FmuUnit.warnings``), units with nothing recordable."""
+    found = [w for u in system.units for w in getattr(u, "warnings", ())]
+    found += unrecordable(system, record)
+    for text in found:
+        _log.warning(text)
+    return found
 
 
 def _advisories(system: System) -> dict[str, str]:
