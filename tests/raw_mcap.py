@@ -38,3 +38,31 @@ def topics(path, skip: tuple[str, ...] = ("/scene",)) -> dict[str, dict[str, np.
             row = {"log_time": message.log_time, "sequence": message.sequence, **_leaves(decoded)}
             rows.setdefault(channel.topic, []).append(row)
     return {topic: {k: np.array([r[k] for r in rs]) for k in rs[0]} for topic, rs in rows.items()}
+
+
+def field_types(path) -> dict[str, dict[str, str]]:
+    """{topic: {dotted port: protobuf field type name ("double", "sfixed32", "bool", …)}} from
+    the schemas of the file's channels, read with mcap's reader and protobuf's descriptors."""
+    from google.protobuf.descriptor import FieldDescriptor
+    names = {v: k[len("TYPE_"):].lower() for k, v in vars(FieldDescriptor).items()
+             if k.startswith("TYPE_") and isinstance(v, int)}
+
+    def leaves(descriptor, prefix=""):
+        out = {}
+        for field in descriptor.fields:
+            if field.message_type is not None:
+                out.update(leaves(field.message_type, f"{prefix}{field.name}."))
+            else:
+                out[f"{prefix}{field.name}"] = names[field.type]
+        return out
+
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    out = {}
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        pool = descriptor_pool.DescriptorPool()
+        for file in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+            pool.Add(file)
+        out[channel.topic] = leaves(pool.FindMessageTypeByName(schema.name))
+    return out

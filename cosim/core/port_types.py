@@ -119,7 +119,8 @@ def convert_value(value: float, target: PortType) -> float:
         if target.bits == 64:
             return value
         import numpy as np
-        narrowed = float(np.float32(value))
+        with np.errstate(over="ignore"):
+            narrowed = float(np.float32(value))
         if math.isinf(narrowed) and not math.isinf(value):
             raise ValueError(f"{value!r} is beyond the range of float32")
         return narrowed
