@@ -215,9 +215,8 @@ def model_description_3(model: TestModel, token: str) -> str:
                      start=_xml_start(v) if v.start is not None and not binary else None,
                      derivative=model.value_reference(v.derivative_of) if v.derivative_of
                      else None))
-        if binary:
-            out += (f"    <Binary{attrs}><Start value=\"{bytes(v.start).hex()}\"/>"
-                    "</Binary>\n")
+        if binary and v.start is not None:
+            out += f'    <Binary{attrs}><Start value="{bytes(v.start).hex()}"/></Binary>\n'
         else:
             out += f"    <{v.type}{attrs}/>\n"
     out += "  </ModelVariables>\n  <ModelStructure>\n"

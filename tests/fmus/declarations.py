@@ -98,4 +98,38 @@ STAIR = TestModel(
     (Variable("counter", "Int32", "output", "discrete", 0, "floor(time / 1 s)"),),
     stop_time=10.0, step=0.1)
 
-MODELS = {m.name: m for m in (BOUNCING_BALL, STAIR)}
+#: typed_feedthrough's start values of the inputs, one per type.
+FEEDTHROUGH_STARTS = {"Float64": 0.0, "Float32": 0.0, "Int8": 0, "UInt8": 0, "Int16": 0,
+                      "UInt16": 0, "Int32": 0, "UInt32": 0, "Int64": 0, "UInt64": 0,
+                      "Boolean": False, "Enumeration": 1, "Binary": b"\xca\xfe"}
+
+
+def _feedthrough(fmi3_type: str) -> tuple[Variable, Variable]:
+    """Input ``u_<type>`` and output ``y_<type>`` = input (declared direct feedthrough)."""
+    t = fmi3_type.lower()
+    variability = "continuous" if fmi3_type.startswith("Float") else "discrete"
+    return (Variable(f"u_{t}", fmi3_type, "input", variability, FEEDTHROUGH_STARTS[fmi3_type],
+                     f"{fmi3_type} input"),
+            Variable(f"y_{t}", fmi3_type, "output", variability,
+                     description=f"{fmi3_type} output: u_{t}", depends_on=(f"u_{t}",)))
+
+
+TYPED_FEEDTHROUGH = TestModel(
+    "typed_feedthrough",
+    "Outputs equal inputs for every type (FMI 2: Real, Integer, Boolean, Enumeration; FMI 3: "
+    "all but String and Clock); state x integrates u_float64.",
+    (*(v for t in FMI3_TYPES for v in _feedthrough(t)),
+     _real("x", "output", start=0.0, description="integral of u_float64, s"),
+     _real("der(x)", "local", derivative_of="x", description="u_float64, 1")),
+    enumerations={"Mode": (("off", 1), ("slow", 2), ("fast", 3))},
+    stop_time=1.0, step=0.01)
+
+DAHLQUIST_INPUT = TestModel(
+    "dahlquist_input", "Dahlquist's test equation with an input: x' = -k x + u.",
+    (_real("x", "output", start=1.0, description="state, 1"),
+     _real("der(x)", "local", derivative_of="x", description="x', 1/s"),
+     _real("k", "parameter", "fixed", 1.0, "decay rate, 1/s"),
+     _real("u", "input", start=0.0, description="input, 1/s")),
+    solver_step=1e-4, stop_time=10.0, step=0.1)
+
+MODELS = {m.name: m for m in (BOUNCING_BALL, STAIR, TYPED_FEEDTHROUGH, DAHLQUIST_INPUT)}
