@@ -193,3 +193,151 @@ def test_a_unit_with_nothing_recordable_is_a_warning_not_an_error(tmp_path):
     assert result.warnings == ("unit 'quiet' has nothing recordable: no outputs",)
     assert "quiet" in read_metadata(result.output)["stop"]["warnings"]
     assert read(result.output) == {}
+
+
+# --- every type through an FMU: typed_feedthrough (y_T = u_T) --------------------------------
+_F32 = np.finfo(np.float32)
+#: Per port type name, the values each type's input is held at in turn (extremes included).
+EXTREMES = {"float64": [0.1, -1e308, 5e-324], "float32": [float(np.float32(0.1)),
+                                                       float(_F32.max), -float(_F32.smallest_subnormal)],
+            "int8": [-128, 127, 0], "uint8": [255, 0, 1], "int16": [-32768, 32767, 1],
+            "uint16": [65535, 0, 7], "int32": [-2 ** 31, 2 ** 31 - 1, 0],
+            "uint32": [2 ** 32 - 1, 0, 5], "int64": [-2 ** 53, 2 ** 53, 0],
+            "uint64": [2 ** 53, 0, 1], "bool": [1, 0, 1], "enum": [3, 1, 2]}
+#: The reader's column dtype and the recorded protobuf field type of each port type, as
+#: docs/architecture.md (typed ports) declares them.
+DTYPES = {**{n: np.dtype(n) for n in EXTREMES if n not in ("bool", "enum")},
+          "bool": np.dtype(np.bool_), "enum": np.dtype(np.int32)}
+FIELDS = {"float64": "double", "float32": "float", "int8": "sfixed32", "int16": "sfixed32",
+          "int32": "sfixed32", "uint8": "fixed32", "uint16": "fixed32", "uint32": "fixed32",
+          "int64": "sfixed64", "uint64": "fixed64", "bool": "bool", "enum": "sfixed32"}
+HOLD = 10  # steps each value is held
+STEP = 0.01
+
+
+def _inputs(unit: FmuUnit) -> np.ndarray:
+    """(3 HOLD, n_inputs) float64: each input held at each of its type's extremes in turn."""
+    return np.repeat([[EXTREMES[t.name][i] for t in unit.input_types] for i in range(3)],
+                     HOLD, axis=0).astype(float)
+
+
+def _looped(fmu, tmp_path, loop="auto"):
+    unit = FmuUnit("fmu", fmu)
+    values = _inputs(unit)
+    src = Source("src", values, unit.input_types, [f"s_{p[2:]}" for p in unit.inputs])
+    system = System([src, unit], [Connection(f"src.s_{p[2:]}", f"fmu.{p}") for p in unit.inputs])
+    result = run_system(system, (len(values) - 1) * STEP, tmp_path / "tf.mcap", step=STEP,
+                        loop=loop)
+    assert result.status == "completed", result.reason
+    return unit, values, result
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_every_type_round_trips_exactly_and_records_its_type(built_test_fmu, tmp_path,
+                                                             version):
+    unit, values, result = _looped(built_test_fmu("typed_feedthrough", version), tmp_path)
+    frame = read(result.output)["fmu"]
+    fields = raw_mcap.field_types(result.output)["/fmu"]
+    for i, (port, kind) in enumerate(zip(unit.inputs, unit.input_types)):
+        out = "y" + port[1:]
+        expected = values[:, i]
+        column = frame[out].to_numpy()
+        # exactly the held values (as Python numbers: no rounding anywhere on the way)
+        assert [v.item() for v in column] == [type(v.item())(x) for v, x in zip(column, expected)]
+        assert column.dtype == DTYPES[kind.name], out
+        assert fields[out] == FIELDS[kind.name], out
+    # FMI 3's Binary ports are no ports: left out with a warning, in the stop record too
+    stop = read_metadata(result.output)["stop"]
+    if version == 3:
+        assert result.warnings == ("unit 'fmu': variables ['u_binary', 'y_binary'] are Binary: "
+                                   "not supported as ports, left out",)
+        assert "u_binary" in stop["warnings"]
+    else:
+        assert result.warnings == ()
+    assert stop["loop"] == "Python" and "fmu (FmuUnit: ports of types other than float64" \
+        in stop["loop_reason"]
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # fmpy's slopes
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_loop_equals_fmpy_simulate_fmu_with_the_same_inputs(built_test_fmu, tmp_path,
+                                                               version):
+    fmu = built_test_fmu("typed_feedthrough", version)
+    unit, values, result = _looped(fmu, tmp_path)
+    assert result.loop == "Python"  # the fallback from the loop in C
+    frame = read(result.output)["fmu"]
+    t = np.arange(len(values)) * STEP
+    signals = np.zeros(len(t), [("time", float)] + [(p, float) for p in unit.inputs])
+    signals["time"] = t
+    for i, p in enumerate(unit.inputs):
+        signals[p] = values[:, i]
+    reference = simulate_fmu(str(fmu), stop_time=t[-1], output_interval=STEP, input=signals,
+                             output=list(unit.outputs))
+    # fmpy records after each step with the inputs of the step's start; away from the
+    # switches both hold the same values (and x integrates u_float64 the same way)
+    steady = (np.arange(len(t)) % HOLD != 0) & (np.arange(len(t)) % HOLD != HOLD - 1)
+    for port in unit.outputs:
+        ours, theirs = frame[port].to_numpy()[steady], np.asarray(reference[port])[steady]
+        if port == "x":
+            assert np.allclose(ours, theirs, rtol=1e-12, atol=0), port
+        else:
+            assert np.array_equal(ours.astype(float), theirs.astype(float)), port
+
+
+def test_an_int64_beyond_2_53_is_an_error_naming_the_port_and_value(built_test_fmu):
+    unit = FmuUnit("fmu", built_test_fmu("typed_feedthrough", 3))
+    unit.reset(0.0, STEP)
+    try:
+        vr = {v.name: v.valueReference for v in unit.md.modelVariables}
+        unit._fmu.setInt64([vr["u_int64"]], [2 ** 53])
+        unit._get_outputs(0.0)  # ±2^53 is exact
+        assert unit.y[unit.outputs.index("y_int64")] == 2.0 ** 53
+        unit._fmu.setInt64([vr["u_int64"]], [2 ** 53 + 1])
+        with pytest.raises(ValueError, match=r"unit 'fmu': output 'y_int64' = 9007199254740993 "
+                                             r"\(int64\) is beyond ±2\^53"):
+            unit._get_outputs(0.0)
+    finally:
+        unit.close()
+
+
+def test_a_binary_port_is_refused_naming_unit_and_variable(built_test_fmu):
+    unit = FmuUnit("fmu", built_test_fmu("typed_feedthrough", 3))
+    src = Source("src", [[0.0]])
+    with pytest.raises(WiringError) as err:
+        System([src, unit], [Connection("src.y0", "fmu.u_binary")])
+    assert str(err.value) == ("connection target 'fmu.u_binary': unit 'fmu': variable "
+                              "'u_binary' is Binary: Binary/Clock variables are not supported "
+                              "as ports")
+    from cosim.recording.channels import channel_specs
+    with pytest.raises(ValueError, match="'y_binary' is Binary: Binary/Clock variables are not "
+                                         "supported as ports"):
+        channel_specs(System([unit], []), ["fmu.y_binary"])
+
+
+def test_a_scenario_connection_converts_a_python_float_into_an_fmu_integer(built_test_fmu,
+                                                                          tmp_path):
+    import cosim
+    from cosim.core.scenario import ScenarioError, load_scenario
+    fmu = built_test_fmu("typed_feedthrough", 2)
+    units = f"""
+[units.ref]
+type = "step"
+parameters = {{ initial = 2.6, final = -3.5, time = 0.01 }}
+[units.fmu]
+fmu = "{fmu}"
+[run]
+stop_time = 0.02
+step = 0.01
+"""
+    bare = tmp_path / "bare.toml"
+    bare.write_text('connections = ["ref.r -> fmu.u_int32"]\n' + units)
+    with pytest.raises(ScenarioError, match=r"'ref.r' \(float64\) -> 'fmu.u_int32' \(int32\): "
+                                            r"float64 to int32 is not lossless; add convert"):
+        load_scenario(bare).build_system()
+    converted = tmp_path / "converted.toml"
+    converted.write_text('connections = [{from = "ref.r", to = "fmu.u_int32", convert = true}]\n'
+                         + units)
+    result = cosim.run(converted, output=tmp_path / "c.mcap")
+    assert result.status == "completed", result.reason
+    frame = read(result.output)["fmu"]
+    assert frame["y_int32"].tolist() == np.rint([2.6, -3.5, -3.5]).tolist()  # ties to even
