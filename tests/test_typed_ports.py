@@ -341,3 +341,45 @@ step = 0.01
     assert result.status == "completed", result.reason
     frame = read(result.output)["fmu"]
     assert frame["y_int32"].tolist() == np.rint([2.6, -3.5, -3.5]).tolist()  # ties to even
+
+
+def test_exports_keep_the_types(built_test_fmu, tmp_path):
+    import csv
+
+    import pyarrow.parquet as pq
+
+    from cosim.analysis.export import export
+    unit, values, result = _looped(built_test_fmu("typed_feedthrough", 3), tmp_path)
+    export(result.output, tmp_path / "pq", "parquet")
+    table = pq.read_table(tmp_path / "pq" / "fmu.parquet")  # pyarrow, not our reader
+    schema = {f.name: str(f.type) for f in table.schema}
+    assert (schema["y_int8"], schema["y_uint64"], schema["y_boolean"], schema["y_float32"],
+            schema["y_float64"]) == ("int8", "uint64", "bool", "float", "double")
+    assert table.column("y_uint32").to_pylist()[:HOLD] == [2 ** 32 - 1] * HOLD
+    export(result.output, tmp_path / "csv", "csv")
+    with open(tmp_path / "csv" / "fmu.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert rows[0]["y_int64"] == str(-2 ** 53) and rows[0]["y_boolean"] == "True"
+
+
+def test_an_ssp_export_gives_typed_connectors_and_refuses_convert(built_test_fmu, tmp_path):
+    import zipfile
+
+    from lxml import etree
+
+    from cosim.core.ssp import NS, SSD_NAME, SspError, export_ssp
+    from test_ssp import _schema
+    unit = FmuUnit("fmu", built_test_fmu("typed_feedthrough", 2))
+    archive = export_ssp(System([unit], []), STEP, 0.1, tmp_path / "t.ssp")
+    root = etree.fromstring(zipfile.ZipFile(archive).read(SSD_NAME))
+    assert _schema("SystemStructureDescription.xsd").validate(root)
+    kinds = {c.get("name"): etree.QName(c[0]).localname
+             for c in root.findall(".//ssd:Connector", NS)}
+    assert {k: kinds[k] for k in ("y_float64", "y_int32", "y_boolean", "y_enumeration")} == {
+        "y_float64": "Real", "y_int32": "Integer", "y_boolean": "Boolean",
+        "y_enumeration": "Enumeration"}
+    from cosim.library.references import Step
+    converting = System([Step("src", final=2.0), FmuUnit("fmu", built_test_fmu(
+        "typed_feedthrough", 2))], [Connection("src.r", "fmu.u_int32", convert=True)])
+    with pytest.raises(SspError, match="src.r -> fmu.u_int32 has convert = true"):
+        export_ssp(converting, STEP, 0.1, tmp_path / "c.ssp")

@@ -2,7 +2,9 @@
 
 Each unit's file ``<unit>.csv`` / ``<unit>.parquet`` has the time column ``t [s]`` (a name no
 port can have: ports are dotted identifiers, so a port named ``t`` cannot collide with it) and
-one float64 column per recorded port (dotted names as recorded); ``metadata.json`` holds every
+one column per recorded port (dotted names as recorded) of the port's type
+(cosim.recording.reader: float64, float32, int8 … uint64, bool; CSV writes integers as
+integers and Booleans as True/False, Parquet keeps the dtypes); ``metadata.json`` holds every
 metadata record of the run (scenario text, versions, parameters, stop record) and, for a
 damaged file, ``"damage"``: the parts that could not be read.
 """

@@ -31,17 +31,19 @@ _CALLS = {nl.CALL_SET: "setting the inputs", nl.CALL_STEP: "doStep",
           nl.CALL_GET: "getting the outputs"}
 
 
+def uncompiled_units(system: System) -> list[str]:
+    """The units that are no FMU instances, as "name (Type)": those that are not compiled,
+    or whose class changes the output or advance of the compiled unit it derives from."""
+    return [f"{u.name} ({type(u).__name__})" for u in system.units if not _compiled(type(u))]
+
+
 def python_units(system: System) -> list[str]:
-    """The units a loop in C cannot step, as "name (Type)": those that are not compiled, or
-    whose class changes the output or advance of the compiled unit it derives from; or as
-    "name (Type: reason)" a compiled unit that says why it cannot (``python_loop_reason``:
-    an FMU with ports other than float64)."""
-    found = []
-    for u in system.units:
-        reason = getattr(u, "python_loop_reason", None) if _compiled(type(u)) else ""
-        if reason is not None:
-            found.append(f"{u.name} ({type(u).__name__}{': ' + reason if reason else ''})")
-    return found
+    """The units a loop in C cannot step: :func:`uncompiled_units`, then, as "name (Type:
+    reason)", the compiled units that say why they cannot (``python_loop_reason``: an FMU
+    with ports other than float64)."""
+    return uncompiled_units(system) + [
+        f"{u.name} ({type(u).__name__}: {u.python_loop_reason})" for u in system.units
+        if _compiled(type(u)) and getattr(u, "python_loop_reason", None)]
 
 
 def _compiled(cls) -> bool:

@@ -19,7 +19,7 @@ import zipfile
 from xml.sax.saxutils import quoteattr
 
 from cosim.core.fmu_unit import FmuUnit
-from cosim.core.native_loop import python_units
+from cosim.core.native_loop import uncompiled_units
 from cosim.core.system import System
 
 SSD_NAME = "SystemStructure.ssd"
@@ -43,7 +43,7 @@ def export_ssp(system: System, step: float, stop_time: float, output: str | Path
     """Writes ``system`` (units reset or not) as the SSP archive ``output``; ``step`` [s]: the
     communication step, ``stop_time`` [s]: the DefaultExperiment's. Returns the path. SspError
     naming the units that cannot be FMUs, or that do not step at every step."""
-    others = python_units(system)
+    others = uncompiled_units(system)
     if others:
         raise SspError("units that cannot be FMUs (only plant FMUs and symbolic units can): "
                        + ", ".join(others))
@@ -101,6 +101,9 @@ def _ssd(system: System, step: float, stop_time: float, name: str) -> str:
     if system.expanded:
         lines.append("    <ssd:Connections>")
         for c in system.expanded:
+            if c.convert:
+                raise SspError(f"connection {c.source} -> {c.target} has convert = true, "
+                               "which an SSP connection cannot carry")
             (a, pa), (b, pb) = (ref.split(".", 1) for ref in (c.source, c.target))
             head = (f"      <ssd:Connection startElement={quoteattr(a)} startConnector="
                     f"{quoteattr(pa)} endElement={quoteattr(b)} endConnector={quoteattr(pb)}")
@@ -126,11 +129,12 @@ def _component(system: System, unit: FmuUnit, connected: set[str]) -> list[str]:
     lines = [f"      <ssd:Component name={quoteattr(unit.name)} "
              f'type="application/x-fmu-sharedlibrary" source="{_source(unit)}">',
              "        <ssd:Connectors>"]
+    types = {v.name: v.type for v in unit.md.modelVariables}
     ports = [(p, "input") for p in unit.inputs if f"{unit.name}.{p}" in connected]
     ports += [(p, "output") for p in unit.outputs]
     for port, kind in ports:
         lines.append(f'          <ssd:Connector name={quoteattr(port)} kind="{kind}">'
-                     "<ssc:Real/></ssd:Connector>")
+                     f"{_connector_type(unit, port, types[port])}</ssd:Connector>")
     lines.append("        </ssd:Connectors>")
     values = _values(system, unit, connected)
     if values:
@@ -162,8 +166,19 @@ def _values(system: System, unit: FmuUnit, connected: set[str]) -> dict[str, tup
     w = system.wiring[unit.name]
     for i, port in enumerate(unit.inputs):
         if f"{unit.name}.{port}" not in connected:
-            out[port] = ("Real", repr(float(system.bus[w.in_index[i]])))
+            kind = _SSV_TYPES.get(types[port], "Integer")  # an Enumeration: its integer
+            out[port] = (kind, _text(kind, system.bus[w.in_index[i]]))
     return out
+
+
+def _connector_type(unit: FmuUnit, port: str, fmi_type: str) -> str:
+    """The SSP type element of a connector of FMI type ``fmi_type`` (an Enumeration names
+    its type)."""
+    if fmi_type == "Enumeration":
+        enum = unit.output_types[unit.outputs.index(port)] if port in unit.outputs else \
+            unit.input_types[unit.inputs.index(port)]
+        return f"<ssc:Enumeration name={quoteattr(enum.enum)}/>"
+    return f"<ssc:{_SSV_TYPES[fmi_type]}/>"
 
 
 def _text(kind: str, value) -> str:
