@@ -383,3 +383,54 @@ def test_an_ssp_export_gives_typed_connectors_and_refuses_convert(built_test_fmu
         "typed_feedthrough", 2))], [Connection("src.r", "fmu.u_int32", convert=True)])
     with pytest.raises(SspError, match="src.r -> fmu.u_int32 has convert = true"):
         export_ssp(converting, STEP, 0.1, tmp_path / "c.ssp")
+
+
+def test_live_and_file_encodings_of_typed_fields_are_the_same_bytes_and_decode_exactly():
+    from functools import reduce
+
+    from cosim.recording import protobuf_schema
+    from cosim.recording.channels import ChannelSpec
+    from cosim.recording.encoder import MESSAGE_HEAD, Encoding
+    kinds = [pt.TYPES[n] for n in ("int8", "float64", "uint64", "bool", "float32", "int64")] \
+        + [pt.enum_type("Mode", [("a", -2), ("b", 5)])]
+    ports = tuple(f"p{i}" for i in range(len(kinds)))
+    spec = ChannelSpec("u", ports, ("",) * len(ports), 0, period=2, types=tuple(kinds))
+    encoding = Encoding([spec], 0.001)
+    rows = np.array([[-128, 0.1, 2 ** 53, 1, float(np.float32(3.5)), -2 ** 53, -2],
+                     [127, -1e300, 0, 0, -float(np.finfo(np.float32).max), 2 ** 53, 5]] * 2)
+    block = encoding.block(4, len(ports))
+    block.bus[:] = rows
+    data, indexes = block.encode(0, 4)
+    topic = encoding.topics[0]
+    cls = protobuf_schema.message_class(
+        protobuf_schema.message_descriptor(topic.schema.name, topic.schema.data))
+    for k, (_, offset) in zip((0, 2), indexes[1].tolist()):
+        length = int.from_bytes(bytes(data[offset + 1:offset + 9]), "little")
+        message = bytes(data[offset + MESSAGE_HEAD:offset + 9 + length])
+        assert message == topic.plan.message(rows[k])  # the live view's bytes
+        decoded = cls.FromString(message)  # protobuf's own decoder
+        assert [reduce(getattr, [p], decoded) for p in ports] == [
+            int(rows[k, 0]), rows[k, 1], 2 ** 53, True, rows[k, 4], -2 ** 53, -2]
+
+
+@pytest.mark.parametrize("name", [n for n in pt.INTS])
+def test_an_integer_parameter_value_must_be_whole_and_in_the_type_s_range(name):
+    info = np.iinfo(np.dtype(name))  # reference: numpy's ranges of the C types
+    kind = pt.INTS[name]
+    assert pt.check_value(int(info.min), kind) == info.min
+    assert pt.check_value(float(info.max) if info.max < 2 ** 53 else int(info.max),
+                          kind) == info.max
+    for bad, why in [(int(info.max) + 1, "out of the range"), (int(info.min) - 1, "out of the"),
+                     (1.5, "whole number"), (True, "expected a number")]:
+        with pytest.raises(ValueError, match=f"parameter 'n' {bad!r}: .*{why}"):
+            pt.check_value(bad, kind, "parameter 'n'")
+
+
+def test_boolean_and_enumeration_parameter_values():
+    mode = pt.enum_type("Mode", [("off", 1), ("slow", 2)])
+    assert pt.check_value(True, pt.BOOL) is True and pt.check_value(0, pt.BOOL) is False
+    assert pt.check_value(2, mode) == 2
+    with pytest.raises(ValueError, match="expected true or false"):
+        pt.check_value(0.5, pt.BOOL)
+    with pytest.raises(ValueError, match=r"3: expected one of the values of enumeration Mode"):
+        pt.check_value(3, mode)
