@@ -19,7 +19,7 @@ import ctypes
 
 import numpy as np
 
-from cosim.core.port_types import EXACT_LIMIT, PortType, check_exact
+from cosim.core.port_types import EXACT_LIMIT, NOT_PORTS, PortType, check_exact
 
 #: Per FMI version: port type name → (suffix of the get/set function, ctypes value type).
 _FMI2 = {"float64": ("Real", ctypes.c_double), "int32": ("Integer", ctypes.c_int),
@@ -28,6 +28,33 @@ _FMI3 = {"float32": ("Float32", ctypes.c_float), "float64": ("Float64", ctypes.c
          "bool": ("Boolean", ctypes.c_bool), "enum": ("Int64", ctypes.c_int64),
          **{f"{u}int{b}": (f"{u.upper()}Int{b}", getattr(ctypes, f"c_{u}int{b}"))
             for b in (8, 16, 32, 64) for u in ("", "u")}}
+
+
+def port_variables(md, unit: str):
+    """(inputs, outputs, {name: FMI type} of the inputs/outputs that are no ports, warnings)
+    of fmpy model description ``md``: Binary/Clock/String variables are left out, with one
+    warning naming them."""
+    left_out = {v.name: v.type for v in md.modelVariables
+                if v.causality in ("input", "output") and v.type in NOT_PORTS}
+    warnings = [f"unit {unit!r}: variables {list(left_out)} are "
+                f"{'/'.join(sorted(set(left_out.values())))}: not supported as ports, "
+                "left out"] if left_out else []
+    ins, outs = ([v for v in md.modelVariables if v.causality == causality
+                  and v.name not in left_out] for causality in ("input", "output"))
+    return ins, outs, left_out, warnings
+
+
+def start_value(variable):
+    """fmpy ``variable``'s start value as a Python number or bool (0 without one)."""
+    text = variable.start
+    if text is None:
+        return 0
+    if variable.type == "Boolean":
+        return text in (True, "true", "1", 1)
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
 
 
 def fmi_suffix(fmi_version: str, port_type: PortType) -> str:

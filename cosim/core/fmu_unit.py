@@ -40,7 +40,8 @@ from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 
 from cosim.core import port_types
-from cosim.core.fmu_ports import fmi_suffix, get_groups, groups, set_groups
+from cosim.core.fmu_ports import (fmi_suffix, get_groups, groups, port_variables, set_groups,
+                                  start_value)
 from cosim.core.native import NativeUnit
 from cosim.core.unit import Unit
 
@@ -130,23 +131,15 @@ class FmuUnit(Unit):
                              f"co-simulation FMU (fmiVersion {self.md.fmiVersion})")
         self.fmi_version = self.md.fmiVersion
         by_name = {v.name: v for v in self.md.modelVariables}
-        self.unsupported_ports = {v.name: v.type for v in self.md.modelVariables
-                                  if v.causality in ("input", "output")
-                                  and v.type in port_types.NOT_PORTS}
-        self.warnings = [f"unit {name!r}: variables {list(self.unsupported_ports)} are "
-                         f"{'/'.join(sorted(set(self.unsupported_ports.values())))}: "
-                         "not supported as ports, left out"] if self.unsupported_ports else []
-        ins, outs = ([v for v in self.md.modelVariables if v.causality == causality
-                      and v.name not in self.unsupported_ports]
-                     for causality in ("input", "output"))
+        ins, outs, self.unsupported_ports, self.warnings = port_variables(self.md, name)
         self.inputs = tuple(v.name for v in ins)
         self.outputs = tuple(v.name for v in outs)
         self.input_types = tuple(self._type(v) for v in ins)
         self.output_types = tuple(self._type(v) for v in outs)
         self.output_units = tuple(v.unit or "" for v in outs)
         self.input_defaults = tuple(
-            float(port_types.check_value(_start(v), kind, f"unit {name!r}: input {v.name!r} "
-                                                          "start value"))
+            float(port_types.check_value(start_value(v), kind, f"unit {name!r}: input "
+                                                               f"{v.name!r} start value"))
             for v, kind in zip(ins, self.input_types))
         self._n_in, self._n_out = len(ins), len(outs)
         self.feedthrough = _feedthrough(self.md, bool(ins))
@@ -445,19 +438,6 @@ def _feedthrough(md, has_inputs: bool) -> bool:
     return has_inputs and any(
         u.dependencies is None or any(d.causality == "input" for d in u.dependencies)
         for u in md.outputs)
-
-
-def _start(variable):
-    """A variable's start value as a Python number or bool (0 without one)."""
-    text = variable.start
-    if text is None:
-        return 0
-    if variable.type == "Boolean":
-        return text in (True, "true", "1", 1)
-    try:
-        return int(text)
-    except ValueError:
-        return float(text)
 
 
 def _raw_function(dll: ctypes.CDLL, name: str):

@@ -165,6 +165,8 @@ def _unit_spec(path: Path, name: str, spec) -> dict:
                                                        f"to {kinds[0]!r} units")
     if kinds[0] != "type":
         for pname, value in checked["parameters"].items():
+            if isinstance(value, bool):
+                continue  # a Boolean parameter's value: checked against the FMU's types
             try:
                 schema.FMU_PARAMETER.check(value)
             except ParamError as exc:

@@ -83,9 +83,9 @@ UNIT_KINDS = (PLANT, FMU, TYPE)
 UNIT_KEYS = UNIT_KINDS + (PARAMETERS, OPTIONS, FMI_VERSION, GEOMETRY_OUTPUTS, PERIOD)
 PLANT_ONLY = ("options", "fmi_version", "geometry_outputs")
 
-FMU_PARAMETER = Param("value", "any", doc="an FMU parameter's start value: a number for a "
-                      "Real/Float/Integer/Enumeration parameter (whole and in range for the "
-                      "integers), true/false for a Boolean")
+FMU_PARAMETER = Param("value", "float", doc="an FMU parameter's start value (a Boolean "
+                      "parameter's: true/false; an integer's or enumeration's: whole and in "
+                      "the type's range, cosim.core.port_types.check_value)")
 
 SOURCE = Param("from", "str", doc="source output `\"unit.port\"`", nonempty=True)
 TARGET = Param("to", "str", doc="target input `\"unit.port\"`", nonempty=True)
