@@ -12,6 +12,8 @@ round so that the machine's load hits them alike:
   whose doStep costs little, so the unit's own overhead shows.
 * ``stair`` (tests/fmus, one Int32 output, FMI 2 and 3): this checkout only (the old FmuUnit
   dropped the Integer port); its cost over bouncing_ball's.
+* ``typed_feedthrough`` FMI 3 (tests/fmus: 12 inputs and 12 outputs, one of each type, plus
+  a Float64 state): 12 type groups a side.
 
     .venv/bin/python tools/bench/typed_ports.py [--steps 20000] [--repeat 5] [--against main]
 """
@@ -48,14 +50,15 @@ def old_fmu_unit(ref: str, folder: Path) -> type:
 
 
 def per_step(unit, steps: int) -> float:
-    """CPU µs per step of output + advance from a fresh reset (inputs 0.1 sin(2t + i))."""
+    """CPU µs per step of output + advance from a fresh reset, the inputs (0.1 sin(2t + i))
+    copied into the unit's input buffer first, as the System gathers them."""
     unit.reset(0.0, DT)
     t = np.arange(steps) * DT
     inputs = 0.1 * np.sin(2 * t[:, None] + np.arange(len(unit.inputs)))
-    output, advance = unit.output, unit.advance
+    output, advance, u = unit.output, unit.advance, unit.input_buffer
     t0 = time.process_time()
     for k in range(steps):
-        u = inputs[k]
+        u[:] = inputs[k]
         output(k * DT, u)
         advance(k * DT, DT, u)
     return (time.process_time() - t0) / steps * 1e6
@@ -80,6 +83,8 @@ def main() -> None:
         for version in (2, 3):
             cases[f"stair FMI {version} (int32)"] = FmuUnit(
                 "s", build_test_fmu("stair", version, folder))
+        cases["typed_feedthrough FMI 3 (12 types)"] = FmuUnit(
+            "t", build_test_fmu("typed_feedthrough", 3, folder))
         best = {name: float("inf") for name in cases}
         for _ in range(args.repeat):
             for name, unit in cases.items():
