@@ -27,6 +27,8 @@ import time
 
 import numpy as np
 
+from cosim.core import schema
+
 #: The phrase of the FMU runtime's errors for a state, derivative or input that is not finite
 #: (fmu_src/runtime): such a run diverged, like one whose recorded signals are not finite.
 DIVERGENCE = "not finite"
@@ -125,26 +127,30 @@ class BusTap:
 
 
 class UnitCache:
-    """Loaded FMU units of this process by (unit name, FMU sha256), checked out for one run at
-    a time (a worker with several threads gets one instance per concurrent run)."""
+    """Loaded FMU units of this process by (unit name, (FMU sha256, interface and solver
+    keys)), checked out for one run at a time (a worker with several threads gets one instance per concurrent run)."""
 
     def __init__(self):
-        self._free: dict[tuple[str, str], list] = {}
+        self._free: dict[tuple[str, tuple], list] = {}
         self._lock = threading.Lock()
 
-    def checkout(self, name: str, path: str, sha: str, parameters: dict):
-        from cosim.core.fmu_unit import FmuUnit
+    def checkout(self, name: str, path: str, key: tuple, spec: dict):
+        """A unit ``name`` on the FMU ``path`` for the checked unit ``spec`` (its parameters,
+        interface and solver keys); ``key``: the FMU's sha256 and the interface and solver
+        keys (units differing in them are not shared)."""
+        from cosim.core.scenario import fmu_unit_of
+        parameters = spec.get("parameters", {})
         with self._lock:
-            free = self._free.get((name, sha))
+            free = self._free.get((name, key))
             unit = free.pop() if free else None
         if unit is None:
-            unit = FmuUnit(name, path, parameters)
+            unit = fmu_unit_of(name, path, parameters, spec)
         unit.parameters = dict(parameters)  # applied by reset (before initialization)
         return unit
 
-    def checkin(self, unit, sha: str) -> None:
+    def checkin(self, unit, key: tuple) -> None:
         with self._lock:
-            self._free.setdefault((unit.name, sha), []).append(unit)
+            self._free.setdefault((unit.name, key), []).append(unit)
 
     def close(self) -> None:
         """Closes every cached unit (at the process's exit)."""
@@ -197,8 +203,8 @@ def execute(spec: RunSpec, blobs: dict[str, bytes] | None = None) -> dict:
     except Exception as exc:  # a bad parameter value, a unit that fails to build
         reason = f"{type(exc).__name__}: {exc}"
     finally:
-        for unit, sha in checked_out:
-            _CACHE.checkin(unit, sha)
+        for unit, key in checked_out:
+            _CACHE.checkin(unit, key)
     row.update(values)
     row.update(status=status, reason=reason, seed=spec.seed,
                wall_time=time.perf_counter() - started, mcap=spec.output, worker=_worker_name())
@@ -226,9 +232,9 @@ def _run(spec: RunSpec, blobs: dict, checked_out: list) -> tuple[str, str, dict]
             continue
         fmu = str(_fmu_path(scenario.path, unit_spec["fmu"]))
         sha = spec.fmus.get(fmu) or _sha256(fmu)
-        unit = _CACHE.checkout(name, local_fmu(fmu, sha, blobs.get(sha)), sha,
-                               unit_spec.get("parameters", {}))
-        checked_out.append((unit, sha))
+        key = (sha, *(unit_spec.get(k) for k in schema.FMU_ONLY))  # a solver override: anew
+        unit = _CACHE.checkout(name, local_fmu(fmu, sha, blobs.get(sha)), key, unit_spec)
+        checked_out.append((unit, key))
         if "period" in unit_spec:
             unit.period = int(unit_spec["period"])
         units.append(unit)

@@ -42,8 +42,7 @@ from cosim.core.unit import Unit
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 #: Per FMI version: the float type's name in the model description, and the per-step functions.
 _REAL_TYPE = {"2.0": "Real", "3.0": "Float64"}
-_STEP_FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"),
-                   "3.0": ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
+_IO_FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2GetReal"), "3.0": ("fmi3SetFloat64", "fmi3GetFloat64")}
 
 
 #: FMI 2 units by componentEnvironment, for the one logger fmpy's proxy allows per process.
@@ -109,6 +108,10 @@ class FmuUnit(Unit):
 
     role = "plant"
     ADVISORY_LIMIT = 100
+    #: The model description's interface element this class runs, its name in messages, and
+    #: fmpy's class per FMI version (a model-exchange subclass changes the three).
+    INTERFACE, KIND = "coSimulation", "co-simulation"
+    FMPY_CLASSES = {"2.0": FMU2Slave, "3.0": FMU3Slave}
 
     def __init__(self, name: str, path: str | Path, parameters: dict[str, float] | None = None):
         super().__init__(name)
@@ -116,9 +119,10 @@ class FmuUnit(Unit):
         if not self.path.is_file():
             raise FileNotFoundError(f"unit {name!r}: FMU file {str(self.path)!r} does not exist")
         self.md = read_description(self.path, name)
-        if self.md.fmiVersion not in _REAL_TYPE or self.md.coSimulation is None:
+        self.interface = getattr(self.md, self.INTERFACE)
+        if self.md.fmiVersion not in _REAL_TYPE or self.interface is None:
             raise ValueError(f"unit {name!r}: {self.path} is not an FMI 2.0 or 3.0 "
-                             f"co-simulation FMU (fmiVersion {self.md.fmiVersion})")
+                             f"{self.KIND} FMU (fmiVersion {self.md.fmiVersion})")
         self.fmi_version = self.md.fmiVersion
         real = _REAL_TYPE[self.fmi_version]
         by_name = {v.name: v for v in self.md.modelVariables}
@@ -191,9 +195,9 @@ class FmuUnit(Unit):
         fmi3 = self.fmi_version == "3.0"
         cwd = os.getcwd()
         try:  # fmpy changes into the library's folder to load it and stays there if that fails
-            self._fmu = (FMU3Slave if fmi3 else FMU2Slave)(
+            self._fmu = self.FMPY_CLASSES[self.fmi_version](
                 guid=self.md.guid, unzipDirectory=self._unzipdir,
-                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+                modelIdentifier=self.interface.modelIdentifier, instanceName=self.name)
         except Exception as exc:
             raise self._load_error(exc) from None
         finally:
@@ -207,19 +211,30 @@ class FmuUnit(Unit):
         # Per step, the C functions of the library fmpy loaded are called directly with
         # arguments converted once (fmpy's wrapper and argtypes checks cost ~0.4 us a call);
         # any status above Warning raises FmuError.
-        self._set_real, self._do_step, self._get_real = (
-            _raw_function(self._fmu.dll, name) for name in _STEP_FUNCTIONS[self.fmi_version])
+        self._set_real, self._get_real = (
+            _raw_function(self._fmu.dll, name) for name in _IO_FUNCTIONS[self.fmi_version])
         self._c_comp = ctypes.c_void_p(self._comp)
         self._c_n_in, self._c_n_out = ctypes.c_size_t(self._n_in), ctypes.c_size_t(self._n_out)
-        # argument lists after (instance, vr, n, values): FMI 3 adds nValues; after
-        # (instance, t, h): FMI 2 noSetFMUStatePriorToCurrentPoint, FMI 3 that and four outputs
+        # argument lists after (instance, vr, n, values): FMI 3 adds nValues
         self._set_tail = (self._c_n_in,) if fmi3 else ()
         self._get_tail = (self._c_n_out,) if fmi3 else ()
+        self._bind_step()
+
+    def _bind_step(self) -> None:
+        """The raw doStep and its argument tail after (instance, t, h): FMI 2
+        noSetFMUStatePriorToCurrentPoint, FMI 3 that and four outputs."""
+        fmi3 = self.fmi_version == "3.0"
+        self._do_step = _raw_function(self._fmu.dll, "fmi3DoStep" if fmi3 else "fmi2DoStep")
         self._step_flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), c_double())
         self._step_tail = ((ctypes.c_bool(True), *map(ctypes.byref, self._step_flags)) if fmi3
                            else (1,))
 
     def _initialize(self, t0: float, dt: float) -> None:
+        self._initialization_mode(t0, dt)
+        self._read_outputs()
+
+    def _initialization_mode(self, t0: float, dt: float) -> None:
+        """Initialization mode at ``t0``, the parameters set, exited."""
         fmi3 = self.fmi_version == "3.0"
         self._dt, self._c_dt = dt, c_double(dt)
         if not fmi3:
@@ -233,11 +248,10 @@ class FmuUnit(Unit):
             setter = self._fmu.setFloat64 if fmi3 else self._fmu.setReal
             self._call(f"set {pname} = {value}", lambda: setter([vr], [float(value)]))
         self._call("exitInitializationMode", self._fmu.exitInitializationMode)
-        self._read_outputs()
 
     def _load_error(self, exc: Exception) -> FmuError:
         """fmpy's failure to load the FMU's library, as one line naming the unit and file."""
-        library = f"binaries/{fmpy.platform}/{self.md.coSimulation.modelIdentifier}" \
+        library = f"binaries/{fmpy.platform}/{self.interface.modelIdentifier}" \
                   f"{fmpy.sharedLibraryExtension}"
         cause = exc.__context__ if isinstance(exc.__context__, OSError) else exc
         text = str(cause).rsplit(".so: ", 1)[-1] if isinstance(cause, OSError) else str(cause)

@@ -159,10 +159,11 @@ def _unit_spec(path: Path, name: str, spec) -> dict:
         raise ScenarioError(path, key, "expected exactly one of 'plant' (a plant id or module "
                                        "path), 'fmu' (an FMU file) or 'type' (a Python unit), "
                                        f"got {kinds or 'none'}")
-    for other in schema.PLANT_ONLY:
-        if other in spec and kinds[0] != "plant":
-            raise ScenarioError(path, f"{key}.{other}", f"applies to 'plant' units only, not "
-                                                       f"to {kinds[0]!r} units")
+    for only, kind in ((schema.PLANT_ONLY, "plant"), (schema.FMU_ONLY, "fmu")):
+        for other in only:
+            if other in spec and kinds[0] != kind:
+                raise ScenarioError(path, f"{key}.{other}", f"applies to {kind!r} units only, "
+                                                           f"not to {kinds[0]!r} units")
     if kinds[0] != "type":
         for pname, value in checked["parameters"].items():
             try:
@@ -197,9 +198,8 @@ def _make_unit(path: Path, name: str, spec: dict, run_seed: int | None) -> Unit:
     else:
         fmu = plant_fmu_file(path, key, spec) if "plant" in spec else _fmu_file(path, key, spec)
         _check_fmu_parameters(path, key, fmu, params)
-        from cosim.core.fmu_unit import FmuUnit
         try:
-            unit = FmuUnit(name, fmu, params)
+            unit = fmu_unit_of(name, fmu, params, spec)
         except (KeyError, ValueError) as exc:
             raise ScenarioError(path, key, _message(exc)) from None
     if "period" in spec:
@@ -226,6 +226,14 @@ def _python_unit(path: Path, key: str, type_name: str, name: str, params: dict,
     except Exception as exc:  # a bug in the unit's constructor: name the unit and its type
         raise ScenarioError(path, key, f"constructing unit type {type_name!r} failed: "
                                        f"{type(exc).__name__}: {exc}") from None
+
+
+def fmu_unit_of(name: str, fmu: Path | str, parameters: dict, spec: dict):
+    """The FMU unit of the checked unit ``spec`` (its ``interface`` and solver keys) on the
+    FMU file ``fmu`` (cosim.core.fmu_me.fmu_unit); the scenario and sweeps build them here."""
+    from cosim.core.fmu_me import fmu_unit
+    solver = {p.name: spec[p.name] for p in schema.SOLVER_KEYS if p.name in spec}
+    return fmu_unit(name, fmu, parameters, spec.get("interface"), **solver)
 
 
 def plant_fmu_file(path: Path, key: str, spec: dict) -> Path:

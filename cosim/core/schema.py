@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+from cosim.core.me_solvers import SOLVERS
 from cosim.core.params import Param, ParamError
 from fmu_src.conventions import DEFAULT_FMI_VERSION, DEFAULT_STEP, FMI_VERSIONS
 
@@ -78,10 +79,33 @@ GEOMETRY_OUTPUTS = Param("geometry_outputs", "bool", False, "a `plant`'s geometr
                          "outputs too, `geometry.<part>.x<i>`, `.y<i>`, `.z<i>` [m]")
 PERIOD = Param("period", "int", 1, "the unit samples every `period` steps and holds its outputs "
                "in between", unit="steps", lower=1)
+#: How an `fmu` unit runs its FMU: co-simulation or model exchange (cosim.core.fmu_me).
+INTERFACES = ("cs", "me")
+INTERFACE = Param("interface", "str", None, "how an `fmu` runs when it has both interfaces: "
+                  "`\"cs\"` (co-simulation: the FMU steps itself) or `\"me\"` (model "
+                  "exchange: the master integrates it with `solver`; docs/model_exchange.md)",
+                  choices=INTERFACES, nullable=True,
+                  default_doc="`\"cs\"` if the FMU has co-simulation, else `\"me\"`")
+SOLVER = Param("solver", "str", SOLVERS[0], "integrator of a model-exchange unit: `\"cvode\"` "
+               "(SUNDIALS CVODE, BDF, through fmpy; stiff or not) or a scipy.integrate method "
+               "(`RK45`, `DOP853`: explicit; `BDF`, `Radau`: implicit; `LSODA`: switching)",
+               choices=SOLVERS)
+RTOL = Param("rtol", "float", 1e-5, "relative tolerance of a model-exchange unit's solver",
+             lower=0.0, lower_open=True)
+ATOL = Param("atol", "float", None, "absolute tolerance of every state of a model-exchange "
+             "unit", lower=0.0, lower_open=True, nullable=True,
+             default_doc="each state's nominal value × `rtol` (as fmpy)")
+MAX_STEP = Param("max_step", "float", None, "largest internal step of a model-exchange unit's "
+                 "solver", "s", lower=0.0, lower_open=True, nullable=True,
+                 default_doc="unbounded (fmpy's `simulate_fmu` uses stop time / 50)")
+#: The keys of a model-exchange unit's solver (keyword arguments of ModelExchangeUnit).
+SOLVER_KEYS = (SOLVER, RTOL, ATOL, MAX_STEP)
 #: The unit kinds, exactly one per unit, and the keys each kind accepts besides.
 UNIT_KINDS = (PLANT, FMU, TYPE)
-UNIT_KEYS = UNIT_KINDS + (PARAMETERS, OPTIONS, FMI_VERSION, GEOMETRY_OUTPUTS, PERIOD)
+UNIT_KEYS = UNIT_KINDS + (PARAMETERS, OPTIONS, FMI_VERSION, GEOMETRY_OUTPUTS, PERIOD,
+                          INTERFACE) + SOLVER_KEYS
 PLANT_ONLY = ("options", "fmi_version", "geometry_outputs")
+FMU_ONLY = ("interface",) + tuple(p.name for p in SOLVER_KEYS)
 
 FMU_PARAMETER = Param("value", "float", doc="an FMU parameter's start value")
 
