@@ -169,10 +169,6 @@ class ModelExchangeUnit(FmuUnit):
         return FmuError(f"unit {self.name!r} ({self.path.name}): the FMU requested "
                         f"termination (terminateSimulation) at t = {time:.6g} s")
 
-    def native(self):
-        raise TypeError(f"unit {self.name!r}: a model-exchange FMU has no doStep for a loop "
-                        "in C; the master runs it in Python")
-
     def describe(self) -> dict:
         return {**super().describe(), "interface": "me", "solver": self.solver,
                 "rtol": self.rtol, "atol": self.atol, "max_step": self.max_step}
