@@ -86,6 +86,80 @@ def test_casadi_export_in_a_scenario_matches_casadi_integrator(tmp_path, oscilla
     np.testing.assert_allclose(y["y"].to_numpy(), casadi_reference(f, times), atol=tol)
 
 
+G, E, H0 = 9.81, 0.8, 1.0  # gravity [m/s2], restitution, drop height [m] of the ball
+
+
+@pytest.fixture(scope="module")
+def ball(tmp_path_factory):
+    """CasADi's bouncing ball (FMI 3 model exchange): a state event when h < 0 reinitializes
+    v to -E v."""
+    dae = ca.DaeBuilder("ball")
+    h = dae.add("h", "output", "continuous", {"start": H0})
+    v = dae.add("v", "output", "continuous", {"start": 0.0})
+    dae.eq(dae.der(h), v)
+    dae.eq(dae.der(v), -G)
+    dae.when(h < 0, [dae.reinit("v", -E * v)], {})
+    return export_casadi_fmu(dae, tmp_path_factory.mktemp("ball"))
+
+
+def ball_closed_form(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """h, v of the bouncing ball at ``times``: free fall between bounces at t_1 = sqrt(2 H0 /
+    G), t_k+1 = t_k + 2 E^k v_1 / G, where it leaves with E^k v_1 (v_1 = G t_1)."""
+    v1 = G * np.sqrt(2 * H0 / G)
+    bounces = np.sqrt(2 * H0 / G) + np.concatenate(
+        [[0.0], np.cumsum(2 * E ** np.arange(1, 40) * v1 / G)])
+    k = np.searchsorted(bounces, times, side="right")  # bounces before each time
+    tk = np.where(k > 0, bounces[np.maximum(k - 1, 0)], 0.0)
+    vk = np.where(k > 0, E ** k * v1, 0.0)
+    hk = np.where(k > 0, 0.0, H0)
+    dt = times - tk
+    return hk + vk * dt - G / 2 * dt ** 2, vk - G * dt
+
+
+def run_unit(unit, stop: float, step: float) -> np.ndarray:
+    """The unit's outputs at 0, step, …, stop (shape (n + 1, outputs)), inputs held at their
+    start values."""
+    unit.reset(0.0, step)
+    u = np.array(unit.input_defaults)
+    rows = [unit.y.copy()]
+    for k in range(round(stop / step)):
+        unit.advance(k * step, step, u)
+        rows.append(unit.y.copy())
+    unit.close()
+    return np.array(rows)
+
+
+def test_ball_state_events_with_cvode_match_fmpy(tmp_path, ball):
+    stop, step = 2.0, 1 / 128
+    path = tmp_path / "ball.toml"
+    path.write_text(f'[run]\nstop_time = {stop}\nstep = {step}\n[units.ball]\n'
+                    f'fmu = "{ball}"\nrtol = 1e-8\nmax_step = {stop / 50}\n')
+    result = cosim.run(str(path), output=tmp_path / "ball.mcap")
+    assert result.status == "completed", result.reason
+    ours = result.read()["ball"]
+    ref = fmpy.simulate_fmu(str(ball), fmi_type="ModelExchange", solver="CVode",
+                            relative_tolerance=1e-8, output_interval=step, stop_time=stop,
+                            record_events=False, output=["h", "v"])
+    assert len(ref) == len(ours) == round(stop / step) + 1
+    for name in ("h", "v"):
+        np.testing.assert_allclose(ours[name].to_numpy(), ref[name], rtol=0, atol=1e-9)
+    h, v = ball_closed_form(ours.index.to_numpy())
+    np.testing.assert_allclose(ours["v"].to_numpy(), v, atol=1e-5)  # CVODE at rtol 1e-8
+
+
+@pytest.mark.parametrize("solver", ["RK45", "DOP853", "LSODA", "BDF"])
+def test_ball_state_events_with_scipy_match_the_closed_form(ball, solver):
+    """h, v at every communication point to 1e-7 (event times located to ~1e-8 s: v jumps
+    by (1 + E) v_k at a bounce, so a misplaced event shows in v as G times the error)."""
+    from cosim.core.fmu_me import ModelExchangeUnit
+    stop, step = 2.0, 1 / 128
+    ys = run_unit(ModelExchangeUnit("ball", ball, solver=solver, rtol=1e-10, atol=1e-12),
+                  stop, step)
+    h, v = ball_closed_form(np.arange(len(ys)) * step)
+    np.testing.assert_allclose(ys[:, 0], h, atol=1e-7)
+    np.testing.assert_allclose(ys[:, 1], v, atol=1e-7)
+
+
 @pytest.mark.parametrize("keys, message", [
     ({"solver": "cvodes"}, "units.osc.solver: expected one of 'cvode', 'RK45'"),
     ({"rtol": -1e-6}, "units.osc.rtol: expected a real number > 0"),
