@@ -102,18 +102,21 @@ def ball(tmp_path_factory):
     return export_casadi_fmu(dae, tmp_path_factory.mktemp("ball"))
 
 
-def ball_closed_form(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """h, v of the bouncing ball at ``times``: free fall between bounces at t_1 = sqrt(2 H0 /
-    G), t_k+1 = t_k + 2 E^k v_1 / G, where it leaves with E^k v_1 (v_1 = G t_1)."""
+def ball_closed_form(times: np.ndarray, e: float, v_min: float = 0.0):
+    """h, v of a ball dropped from H0 at ``times``: free fall between bounces at t_1 =
+    sqrt(2 H0 / G), t_k+1 = t_k + 2 e^k v_1 / G, where it leaves with e^k v_1 (v_1 = G t_1);
+    at rest (h = v = 0) from the first bounce that leaves it slower than ``v_min``."""
     v1 = G * np.sqrt(2 * H0 / G)
-    bounces = np.sqrt(2 * H0 / G) + np.concatenate(
-        [[0.0], np.cumsum(2 * E ** np.arange(1, 40) * v1 / G)])
+    speeds = e ** np.arange(1, 60) * v1
+    bounces = np.sqrt(2 * H0 / G) + np.concatenate([[0.0], np.cumsum(2 * speeds / G)])
     k = np.searchsorted(bounces, times, side="right")  # bounces before each time
     tk = np.where(k > 0, bounces[np.maximum(k - 1, 0)], 0.0)
-    vk = np.where(k > 0, E ** k * v1, 0.0)
+    vk = np.where(k > 0, e ** k * v1, 0.0)
     hk = np.where(k > 0, 0.0, H0)
     dt = times - tk
-    return hk + vk * dt - G / 2 * dt ** 2, vk - G * dt
+    h, v = hk + vk * dt - G / 2 * dt ** 2, vk - G * dt
+    rest = (k > 0) & (vk < v_min)
+    return np.where(rest, 0.0, h), np.where(rest, 0.0, v)
 
 
 def run_unit(unit, stop: float, step: float) -> np.ndarray:
@@ -143,21 +146,47 @@ def test_ball_state_events_with_cvode_match_fmpy(tmp_path, ball):
     assert len(ref) == len(ours) == round(stop / step) + 1
     for name in ("h", "v"):
         np.testing.assert_allclose(ours[name].to_numpy(), ref[name], rtol=0, atol=1e-9)
-    h, v = ball_closed_form(ours.index.to_numpy())
+    h, v = ball_closed_form(ours.index.to_numpy(), E)
     np.testing.assert_allclose(ours["v"].to_numpy(), v, atol=1e-5)  # CVODE at rtol 1e-8
 
 
-@pytest.mark.parametrize("solver", ["RK45", "DOP853", "LSODA", "BDF"])
-def test_ball_state_events_with_scipy_match_the_closed_form(ball, solver):
-    """h, v at every communication point to 1e-7 (event times located to ~1e-8 s: v jumps
-    by (1 + E) v_k at a bounce, so a misplaced event shows in v as G times the error)."""
+def fmpy_me(fmu, names, stop: float, step: float, rtol: float):
+    """fmpy's own model-exchange run: CVode, no extra rows at events."""
+    return fmpy.simulate_fmu(str(fmu), fmi_type="ModelExchange", solver="CVode",
+                             relative_tolerance=rtol, output_interval=step, stop_time=stop,
+                             record_events=False, output=list(names))
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_test_fmu_ball_with_cvode_matches_fmpy(built_test_fmu, fmi_version):
+    """The hand-written bouncing ball (tests/fmus), FMI 2 event iteration and FMI 3 event
+    mode: the same trajectory as fmpy's simulateME to 1e-9, so the events at the same
+    times; and the bounces where the closed form has them."""
     from cosim.core.fmu_me import ModelExchangeUnit
-    stop, step = 2.0, 1 / 128
-    ys = run_unit(ModelExchangeUnit("ball", ball, solver=solver, rtol=1e-10, atol=1e-12),
+    fmu = built_test_fmu("bouncing_ball", fmi_version)
+    stop, step, rtol = 3.0, 0.01, 1e-8
+    ys = run_unit(ModelExchangeUnit("ball", fmu, rtol=rtol, max_step=stop / 50), stop, step)
+    ref = fmpy_me(fmu, ("h", "v"), stop, step, rtol)
+    assert len(ref) == len(ys)
+    np.testing.assert_allclose(ys[:, 0], ref["h"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ys[:, 1], ref["v"], rtol=0, atol=1e-9)
+    h, v = ball_closed_form(np.arange(len(ys)) * step, 0.7, 0.1)
+    np.testing.assert_allclose(ys[:, 1], v, atol=1e-5)
+
+
+@pytest.mark.parametrize("solver", ["RK45", "DOP853", "BDF", "Radau"])
+def test_test_fmu_ball_with_scipy_matches_the_closed_form(built_test_fmu, solver):
+    """h, v at every communication point to 1e-7 (a bounce misplaced by d s shows in v as
+    about (1 + e) G d, so the events are located to ~1e-8 s), the ball at rest at the end."""
+    from cosim.core.fmu_me import ModelExchangeUnit
+    stop, step = 3.0, 0.01
+    fmu = built_test_fmu("bouncing_ball", 2)
+    ys = run_unit(ModelExchangeUnit("ball", fmu, solver=solver, rtol=1e-10, atol=1e-12),
                   stop, step)
-    h, v = ball_closed_form(np.arange(len(ys)) * step)
+    h, v = ball_closed_form(np.arange(len(ys)) * step, 0.7, 0.1)
     np.testing.assert_allclose(ys[:, 0], h, atol=1e-7)
     np.testing.assert_allclose(ys[:, 1], v, atol=1e-7)
+    assert ys[-1, 0] == ys[-1, 1] == 0.0
 
 
 @pytest.mark.parametrize("keys, message", [

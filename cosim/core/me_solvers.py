@@ -2,10 +2,12 @@
 
 ``cvode`` is fmpy's own :class:`fmpy.sundials.CVodeSolver` (SUNDIALS CVODE, BDF with a dense
 Newton solver and root finding on the event indicators), as ``fmpy.simulate_fmu`` uses it. The
-scipy methods (``RK45``, ``DOP853``, ``BDF``, ``Radau``, ``LSODA``) run through
-:class:`ScipySolver`, which gives a ``scipy.integrate.OdeSolver`` the same interface: the
-solver object lives across communication points (as CVODE's memory does) and is rebuilt only by
-``reset`` (after an event or an input discontinuity).
+scipy methods (``RK45``, ``DOP853``, ``BDF``, ``Radau``) run through :class:`ScipySolver`,
+which gives a ``scipy.integrate.OdeSolver`` the same interface: the solver object lives across
+communication points (its bound is infinite; a communication point is read from the step's
+dense output, as CVODE interpolates) and is rebuilt only by ``reset`` (after an event or an
+input discontinuity). scipy's ``LSODA`` is not offered: with an infinite bound it takes an
+infinite step once the derivatives vanish (a ball at rest).
 
 Interface (that of CVodeSolver): ``step(t, t_next) -> (state_event, roots, t_reached)``
 integrates from the FMU's current state at ``t`` towards ``t_next`` and stops early at a state
@@ -21,7 +23,7 @@ from ctypes import POINTER, c_double
 import numpy as np
 
 #: Every solver name a model-exchange unit accepts (the ``solver`` key).
-SOLVERS = ("cvode", "RK45", "DOP853", "BDF", "Radau", "LSODA")
+SOLVERS = ("cvode", "RK45", "DOP853", "BDF", "Radau")
 #: A located state event lies within this relative distance (times max(1, |t|)) after the
 #: indicator's sign change, as scipy's solve_ivp locates its events (4 machine epsilons).
 EVENT_XTOL = 4 * np.finfo(float).eps

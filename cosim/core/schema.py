@@ -88,7 +88,8 @@ INTERFACE = Param("interface", "str", None, "how an `fmu` runs when it has both 
                   default_doc="`\"cs\"` if the FMU has co-simulation, else `\"me\"`")
 SOLVER = Param("solver", "str", SOLVERS[0], "integrator of a model-exchange unit: `\"cvode\"` "
                "(SUNDIALS CVODE, BDF, through fmpy; stiff or not) or a scipy.integrate method "
-               "(`RK45`, `DOP853`: explicit; `BDF`, `Radau`: implicit; `LSODA`: switching)",
+               "(`RK45`, `DOP853`: explicit Runge-Kutta; `BDF`, `Radau`: implicit, for stiff "
+               "models)",
                choices=SOLVERS)
 RTOL = Param("rtol", "float", 1e-5, "relative tolerance of a model-exchange unit's solver",
              lower=0.0, lower_open=True)
