@@ -189,6 +189,29 @@ def test_test_fmu_ball_with_scipy_matches_the_closed_form(built_test_fmu, solver
     assert ys[-1, 0] == ys[-1, 1] == 0.0
 
 
+@pytest.mark.parametrize("fmi_version, solver", [(2, "cvode"), (3, "cvode"), (3, "RK45")])
+def test_test_fmu_stair_time_events(built_test_fmu, fmi_version, solver):
+    """The stair FMU (no continuous state; a time event every 1 s increments an integer
+    counter): after each communication step the counter is floor(t), as fmpy's simulateME
+    has it. (Its Int32 output is no port of the unit yet: it is read from the instance.)"""
+    from cosim.core.fmu_me import ModelExchangeUnit
+    fmu = built_test_fmu("stair", fmi_version)
+    stop, step = 10.0, 0.1
+    unit = ModelExchangeUnit("stair", fmu, solver=solver)
+    vr = next(v.valueReference for v in unit.md.modelVariables if v.name == "counter")
+    unit.reset(0.0, step)
+    get = unit._fmu.getInt32 if fmi_version == 3 else unit._fmu.getInteger
+    counts = [get([vr])[0]]
+    for k in range(round(stop / step)):
+        unit.advance(k * step, step, np.zeros(0))
+        counts.append(get([vr])[0])
+    unit.close()
+    times = np.arange(len(counts)) * step
+    ref = fmpy_me(fmu, ("counter",), stop, step, 1e-5)
+    np.testing.assert_array_equal(counts, ref["counter"])
+    np.testing.assert_array_equal(counts, np.floor(times + 1e-9))
+
+
 @pytest.mark.parametrize("keys, message", [
     ({"solver": "cvodes"}, "units.osc.solver: expected one of 'cvode', 'RK45'"),
     ({"rtol": -1e-6}, "units.osc.rtol: expected a real number > 0"),
