@@ -212,6 +212,57 @@ def test_test_fmu_stair_time_events(built_test_fmu, fmi_version, solver):
     np.testing.assert_array_equal(counts, np.floor(times + 1e-9))
 
 
+DQ_STEP_TIME, DQ_LEVEL = 0.5, 2.0  # s, the input's value from then on
+
+
+def dahlquist_closed_form(times: np.ndarray) -> np.ndarray:
+    """x of x' = -x + u, x(0) = 1 (k = 1), u = 0 before DQ_STEP_TIME and DQ_LEVEL after."""
+    x_step = np.exp(-DQ_STEP_TIME)
+    after = DQ_LEVEL + (x_step - DQ_LEVEL) * np.exp(-(times - DQ_STEP_TIME))
+    return np.where(times < DQ_STEP_TIME, np.exp(-times), after)
+
+
+@pytest.mark.parametrize("fmi_version, solver, tol", [(2, "cvode", 1e-8), (3, "cvode", 1e-8),
+                                                      (2, "DOP853", 1e-8)])
+def test_dahlquist_input_step_restarts_the_solver(tmp_path, built_test_fmu, fmi_version,
+                                                  solver, tol):
+    """dahlquist_input (x' = -k x + u) driven by a step from a Python unit, in a scenario: the
+    restart at the input discontinuity makes it the closed-form piecewise solution; with
+    CVODE it is also fmpy's simulateME given the same step as an input signal (≤ 1e-9)."""
+    fmu = built_test_fmu("dahlquist_input", fmi_version)
+    stop, step = 2.0, 1 / 64
+    path = tmp_path / "dq.toml"
+    path.write_text(textwrap.dedent(f"""\
+        [run]
+        stop_time = {stop}
+        step = {step}
+        [units.u]
+        type = "step"
+        parameters = {{ initial = 0.0, final = {DQ_LEVEL}, time = {DQ_STEP_TIME} }}
+        [units.dq]
+        fmu = "{fmu}"
+        solver = "{solver}"
+        rtol = 1e-10
+        max_step = {stop / 50}
+        [[connections]]
+        from = "u.r"
+        to = "dq.u"
+        """))
+    result = cosim.run(str(path), output=tmp_path / "dq.mcap")
+    assert result.status == "completed", result.reason
+    x = result.read()["dq"]["x"]
+    times = x.index.to_numpy()
+    np.testing.assert_allclose(x.to_numpy(), dahlquist_closed_form(times), atol=tol)
+    if solver == "cvode":
+        signal = np.array([(0.0, 0.0), (DQ_STEP_TIME, 0.0), (DQ_STEP_TIME, DQ_LEVEL),
+                           (stop, DQ_LEVEL)], dtype=[("time", float), ("u", float)])
+        ref = fmpy.simulate_fmu(str(fmu), fmi_type="ModelExchange", solver="CVode",
+                                relative_tolerance=1e-10, output_interval=step,
+                                stop_time=stop, record_events=False, input=signal,
+                                output=["x"])
+        np.testing.assert_allclose(x.to_numpy(), ref["x"], rtol=0, atol=1e-9)
+
+
 @pytest.mark.parametrize("keys, message", [
     ({"solver": "cvodes"}, "units.osc.solver: expected one of 'cvode', 'RK45'"),
     ({"rtol": -1e-6}, "units.osc.rtol: expected a real number > 0"),
