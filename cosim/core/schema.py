@@ -65,8 +65,8 @@ UNIT_NAME = Param("NAME", "str", doc="unit name: its MCAP topic is `/NAME` and i
 PLANT = Param("plant", "str", None, "a plant: a registered plant id (`flexcosim plants`) or the "
               "path of a plant module (`./my_arm.py`, relative to the scenario file); its FMU "
               "is generated and cached by content", nullable=True, nonempty=True)
-FMU = Param("fmu", "str", None, "an FMI 2.0 or 3.0 co-simulation FMU file, relative to the "
-            "scenario file", nullable=True, nonempty=True)
+FMU = Param("fmu", "str", None, "an FMI 2.0 or 3.0 FMU file, co-simulation or model exchange "
+            "(`interface`), relative to the scenario file", nullable=True, nonempty=True)
 TYPE = Param("type", "str", None, "a Python unit: a registered unit type (`flexcosim units`) "
              "or `\"module:Class\"`", nullable=True, nonempty=True)
 PARAMETERS = Param("parameters", "table", {}, "for FMUs: parameter start values by variable "
