@@ -165,12 +165,12 @@ static void get_event_indicators(Instance *m, double z[]) {
 }
 
 /* Forward Euler from m->time to t_end (s). If an event indicator changes sign, the step is
- * cut back to the crossing of the Euler segment (linear interpolation of the indicator) and
- * true is returned: the caller handles the state event there. */
+ * cut back to the crossing of the Euler segment (linear interpolation of the indicator, exact
+ * for an indicator linear in the states) and true is returned: the caller handles the state event there. */
 static bool euler_step(Instance *m, double t_end) {
     double x0[N_STATES + 1], dx[N_STATES + 1], z0[N_EVENT_INDICATORS + 1];
     double z1[N_EVENT_INDICATORS + 1], x[N_STATES + 1];
-    double t0 = m->time, dt = t_end - t0, theta = 1.0;
+    double t0 = m->time, dt = t_end - t0, theta = 1.0, nudge;
     bool crossed = false;
     size_t i;
     get_states(m, x0);
@@ -186,7 +186,9 @@ static bool euler_step(Instance *m, double t_end) {
             theta = fmin(theta, z0[i] / (z0[i] - z1[i]));
         }
     if (!crossed) return false;
-    if (theta < 1.0) { /* back to the crossing, unless rounding leaves it uncrossed there */
+    /* Back to the crossing; where rounding leaves the indicator just short of it there,
+     * a little later (steps of 1e-14, 1e-13, ... of the step), at worst the full step. */
+    for (nudge = 1e-14; theta < 1.0; theta = fmin(1.0, theta + nudge), nudge *= 10) {
         double z[N_EVENT_INDICATORS + 1];
         for (i = 0; i < n_states; i++) x[i] = x0[i] + theta * dt * dx[i];
         set_states(m, x);
@@ -194,10 +196,10 @@ static bool euler_step(Instance *m, double t_end) {
         get_event_indicators(m, z);
         for (i = 0; i < n_event_indicators; i++)
             if ((z0[i] > 0) != (z[i] > 0)) return true;
-        for (i = 0; i < n_states; i++) x[i] = x0[i] + dt * dx[i];
-        set_states(m, x);
-        m->time = t_end;
     }
+    for (i = 0; i < n_states; i++) x[i] = x0[i] + dt * dx[i];
+    set_states(m, x);
+    m->time = t_end;
     return true;
 }
 
