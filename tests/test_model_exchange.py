@@ -241,6 +241,7 @@ def test_dahlquist_input_step_restarts_the_solver(tmp_path, built_test_fmu, fmi_
         parameters = {{ initial = 0.0, final = {DQ_LEVEL}, time = {DQ_STEP_TIME} }}
         [units.dq]
         fmu = "{fmu}"
+        interface = "me"
         solver = "{solver}"
         rtol = 1e-10
         max_step = {stop / 50}

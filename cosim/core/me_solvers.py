@@ -85,6 +85,8 @@ class ScipySolver:
         self.atol *= self.rtol
         self._ode = self.method(self._derivatives, time, self.x.copy(), np.inf,
                                 max_step=self.max_step, rtol=self.rtol, atol=self.atol.copy())
+        # the FMU back at the restart point (choosing the first step evaluates a trial point)
+        self._load(time, self._ode.y)
         self._z = self._indicators(time, self._ode.y) if self.nz else self.z
         self._dense = None  # the last step's dense output
         self._root: tuple[float, np.ndarray] | None = None  # a state event found ahead
