@@ -56,8 +56,9 @@ def casadi_reference(f: ca.Function, times: np.ndarray) -> np.ndarray:
     return np.concatenate([[1.0], *out])
 
 
-def scenario(tmp_path, fmu, **unit_keys) -> str:
-    """A scenario: a step reference driving the FMU's input u."""
+def scenario(tmp_path, fmu, final: float = 1.0, **unit_keys) -> str:
+    """A scenario: a step reference (0, then ``final`` from STEP_TIME on) driving input u of
+    the FMU unit "plant", with ``unit_keys``; STOP, STEP."""
     keys = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in unit_keys.items())
     path = tmp_path / "me.toml"
     path.write_text(textwrap.dedent(f"""\
@@ -66,10 +67,10 @@ def scenario(tmp_path, fmu, **unit_keys) -> str:
         step = {STEP}
         [units.ref]
         type = "step"
-        parameters = {{ initial = 0.0, final = 1.0, time = {STEP_TIME} }}
-        [units.osc]
+        parameters = {{ initial = 0.0, final = {final}, time = {STEP_TIME} }}
+        [units.plant]
         fmu = "{fmu}"
-        """) + keys + '[[connections]]\nfrom = "ref.r"\nto = "osc.u"\n')
+        """) + keys + '[[connections]]\nfrom = "ref.r"\nto = "plant.u"\n')
     return str(path)
 
 
@@ -80,7 +81,7 @@ def test_casadi_export_in_a_scenario_matches_casadi_integrator(tmp_path, oscilla
     path = scenario(tmp_path, fmu, solver=solver, rtol=1e-10, atol=1e-12)
     result = cosim.run(path, output=tmp_path / "me.mcap")
     assert result.status == "completed", result.reason
-    y = result.read()["osc"]
+    y = result.read()["plant"]
     times = np.arange(round(STOP / STEP) + 1) * STEP
     np.testing.assert_allclose(y.index.to_numpy(), times, atol=1e-12)
     np.testing.assert_allclose(y["y"].to_numpy(), casadi_reference(f, times), atol=tol)
@@ -132,20 +133,27 @@ def run_unit(unit, stop: float, step: float) -> np.ndarray:
     return np.array(rows)
 
 
-def test_ball_state_events_with_cvode_match_fmpy(tmp_path, ball):
-    stop, step = 2.0, 1 / 128
-    path = tmp_path / "ball.toml"
-    path.write_text(f'[run]\nstop_time = {stop}\nstep = {step}\n[units.ball]\n'
-                    f'fmu = "{ball}"\nrtol = 1e-8\nmax_step = {stop / 50}\n')
-    result = cosim.run(str(path), output=tmp_path / "ball.mcap")
+def alone_against_fmpy(tmp_path, fmu, stop: float, step: float, rtol: float, **keys):
+    """The FMU as the only unit "plant" of a scenario run (recorded) with ``keys``, rtol and
+    max_step = stop / 50, and each recorded output against fmpy's simulateME (CVode, the same
+    rtol and output interval) to 1e-9; returns ours (pandas DataFrame by time)."""
+    path = tmp_path / "alone.toml"
+    path.write_text(f'[run]\nstop_time = {stop}\nstep = {step}\n[units.plant]\n'
+                    f'fmu = "{fmu}"\nrtol = {rtol}\nmax_step = {stop / 50}\n'
+                    + "".join(f'{k} = "{v}"\n' for k, v in keys.items()))
+    result = cosim.run(str(path), output=tmp_path / "alone.mcap")
     assert result.status == "completed", result.reason
-    ours = result.read()["ball"]
-    ref = fmpy.simulate_fmu(str(ball), fmi_type="ModelExchange", solver="CVode",
-                            relative_tolerance=1e-8, output_interval=step, stop_time=stop,
-                            record_events=False, output=["h", "v"])
+    ours = result.read()["plant"]
+    ref = fmpy_me(fmu, ours.columns, stop, step, rtol)
     assert len(ref) == len(ours) == round(stop / step) + 1
-    for name in ("h", "v"):
-        np.testing.assert_allclose(ours[name].to_numpy(), ref[name], rtol=0, atol=1e-9)
+    for name in ours.columns:
+        np.testing.assert_allclose(ours[name].to_numpy(), ref[name], rtol=0, atol=1e-9,
+                                   err_msg=name)
+    return ours
+
+
+def test_ball_state_events_with_cvode_match_fmpy(tmp_path, ball):
+    ours = alone_against_fmpy(tmp_path, ball, 2.0, 1 / 128, 1e-8)
     h, v = ball_closed_form(ours.index.to_numpy(), E)
     np.testing.assert_allclose(ours["v"].to_numpy(), v, atol=1e-5)  # CVODE at rtol 1e-8
 
@@ -212,14 +220,14 @@ def test_test_fmu_stair_time_events(built_test_fmu, fmi_version, solver):
     np.testing.assert_array_equal(counts, np.floor(times + 1e-9))
 
 
-DQ_STEP_TIME, DQ_LEVEL = 0.5, 2.0  # s, the input's value from then on
+DQ_LEVEL = 2.0  # the input's value from STEP_TIME on
 
 
 def dahlquist_closed_form(times: np.ndarray) -> np.ndarray:
-    """x of x' = -x + u, x(0) = 1 (k = 1), u = 0 before DQ_STEP_TIME and DQ_LEVEL after."""
-    x_step = np.exp(-DQ_STEP_TIME)
-    after = DQ_LEVEL + (x_step - DQ_LEVEL) * np.exp(-(times - DQ_STEP_TIME))
-    return np.where(times < DQ_STEP_TIME, np.exp(-times), after)
+    """x of x' = -x + u, x(0) = 1 (k = 1), u = 0 before STEP_TIME and DQ_LEVEL after."""
+    x_step = np.exp(-STEP_TIME)
+    after = DQ_LEVEL + (x_step - DQ_LEVEL) * np.exp(-(times - STEP_TIME))
+    return np.where(times < STEP_TIME, np.exp(-times), after)
 
 
 @pytest.mark.parametrize("fmi_version, solver, tol", [(2, "cvode", 1e-8), (3, "cvode", 1e-8),
@@ -230,45 +238,28 @@ def test_dahlquist_input_step_restarts_the_solver(tmp_path, built_test_fmu, fmi_
     restart at the input discontinuity makes it the closed-form piecewise solution; with
     CVODE it is also fmpy's simulateME given the same step as an input signal (≤ 1e-9)."""
     fmu = built_test_fmu("dahlquist_input", fmi_version)
-    stop, step = 2.0, 1 / 64
-    path = tmp_path / "dq.toml"
-    path.write_text(textwrap.dedent(f"""\
-        [run]
-        stop_time = {stop}
-        step = {step}
-        [units.u]
-        type = "step"
-        parameters = {{ initial = 0.0, final = {DQ_LEVEL}, time = {DQ_STEP_TIME} }}
-        [units.dq]
-        fmu = "{fmu}"
-        interface = "me"
-        solver = "{solver}"
-        rtol = 1e-10
-        max_step = {stop / 50}
-        [[connections]]
-        from = "u.r"
-        to = "dq.u"
-        """))
-    result = cosim.run(str(path), output=tmp_path / "dq.mcap")
+    path = scenario(tmp_path, fmu, DQ_LEVEL, interface="me", solver=solver, rtol=1e-10,
+                    max_step=STOP / 50)
+    result = cosim.run(path, output=tmp_path / "dq.mcap")
     assert result.status == "completed", result.reason
-    x = result.read()["dq"]["x"]
+    x = result.read()["plant"]["x"]
     times = x.index.to_numpy()
     np.testing.assert_allclose(x.to_numpy(), dahlquist_closed_form(times), atol=tol)
     if solver == "cvode":
-        signal = np.array([(0.0, 0.0), (DQ_STEP_TIME, 0.0), (DQ_STEP_TIME, DQ_LEVEL),
-                           (stop, DQ_LEVEL)], dtype=[("time", float), ("u", float)])
+        signal = np.array([(0.0, 0.0), (STEP_TIME, 0.0), (STEP_TIME, DQ_LEVEL),
+                           (STOP, DQ_LEVEL)], dtype=[("time", float), ("u", float)])
         ref = fmpy.simulate_fmu(str(fmu), fmi_type="ModelExchange", solver="CVode",
-                                relative_tolerance=1e-10, output_interval=step,
-                                stop_time=stop, record_events=False, input=signal,
+                                relative_tolerance=1e-10, output_interval=STEP,
+                                stop_time=STOP, record_events=False, input=signal,
                                 output=["x"])
         np.testing.assert_allclose(x.to_numpy(), ref["x"], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("keys, message", [
-    ({"solver": "cvodes"}, "units.osc.solver: expected one of 'cvode', 'RK45'"),
-    ({"rtol": -1e-6}, "units.osc.rtol: expected a real number > 0"),
-    ({"max_step": 0.0}, "units.osc.max_step: expected a real number > 0"),
-    ({"interface": "cs"}, "units.osc: unit 'osc': interface: osc.fmu has no co-simulation "
+    ({"solver": "cvodes"}, "units.plant.solver: expected one of 'cvode', 'RK45'"),
+    ({"rtol": -1e-6}, "units.plant.rtol: expected a real number > 0"),
+    ({"max_step": 0.0}, "units.plant.max_step: expected a real number > 0"),
+    ({"interface": "cs"}, "units.plant: unit 'plant': interface: osc.fmu has no co-simulation "
                           "interface; expected one of ['me']"),
 ])
 def test_bad_solver_keys_are_one_line(tmp_path, oscillator, keys, message):
@@ -292,21 +283,7 @@ def co_simulation_only(fmu: Path, folder: Path) -> Path:
 def test_a_plant_fmu_as_model_exchange_matches_fmpy(tmp_path, flexible_joint_fmu):
     """Our own FMI 2 plant FMU has both interfaces: run as model exchange with CVODE, it gives
     fmpy's simulate_fmu(ModelExchange, CVode) at the same tolerance and max step (stop/50)."""
-    stop, step = 0.5, 1 / 256
-    path = tmp_path / "arm.toml"
-    path.write_text(f'[run]\nstop_time = {stop}\nstep = {step}\n[units.arm]\n'
-                    f'fmu = "{flexible_joint_fmu}"\ninterface = "me"\nrtol = 1e-8\n'
-                    f'max_step = {stop / 50}\n')
-    result = cosim.run(str(path), output=tmp_path / "arm.mcap")
-    assert result.status == "completed", result.reason
-    ours = result.read()["arm"]
-    ref = fmpy.simulate_fmu(str(flexible_joint_fmu), fmi_type="ModelExchange", solver="CVode",
-                            relative_tolerance=1e-8, output_interval=step, stop_time=stop,
-                            output=list(ours.columns))
-    assert len(ref) == len(ours)
-    for name in ours.columns:
-        np.testing.assert_allclose(ours[name].to_numpy(), ref[name], rtol=0, atol=1e-9,
-                                   err_msg=name)
+    alone_against_fmpy(tmp_path, flexible_joint_fmu, 0.5, 1 / 256, 1e-8, interface="me")
 
 
 def test_interface_me_on_a_co_simulation_only_fmu(tmp_path, flexible_joint_fmu):
