@@ -81,6 +81,7 @@ def test_casadi_export_in_a_scenario_matches_casadi_integrator(tmp_path, oscilla
     path = scenario(tmp_path, fmu, solver=solver, rtol=1e-10, atol=1e-12)
     result = cosim.run(path, output=tmp_path / "me.mcap")
     assert result.status == "completed", result.reason
+    assert result.loop == "Python" and "plant (ModelExchangeUnit)" in result.loop_reason
     y = result.read()["plant"]
     times = np.arange(round(STOP / STEP) + 1) * STEP
     np.testing.assert_allclose(y.index.to_numpy(), times, atol=1e-12)
@@ -253,6 +254,38 @@ def test_dahlquist_input_step_restarts_the_solver(tmp_path, built_test_fmu, fmi_
                                 stop_time=STOP, record_events=False, input=signal,
                                 output=["x"])
         np.testing.assert_allclose(x.to_numpy(), ref["x"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_feedthrough_me_fmu_gets_its_inputs_at_t(tmp_path, built_test_fmu, fmi_version):
+    """typed_feedthrough as model exchange, its Float64 input a sine from a Python unit: the
+    output y is the input at the same t (direct feedthrough, read in output(t, u)); x
+    integrates the held input (zero-order hold, a restart at every step) exactly:
+    x(t_k) = dt · Σ_{j<k} u(t_j)."""
+    fmu = built_test_fmu("typed_feedthrough", fmi_version)
+    path = tmp_path / "ft.toml"
+    path.write_text(textwrap.dedent(f"""\
+        [run]
+        stop_time = 1.0
+        step = {STEP}
+        [units.ref]
+        type = "sine"
+        parameters = {{ amplitude = 1.0, omega = 3.0 }}
+        [units.plant]
+        fmu = "{fmu}"
+        interface = "me"
+        rtol = 1e-10
+        [[connections]]
+        from = "ref.r"
+        to = "plant.u_float64"
+        """))
+    result = cosim.run(str(path), output=tmp_path / "ft.mcap")
+    assert result.status == "completed", result.reason
+    plant = result.read()["plant"]
+    u = np.sin(3.0 * plant.index.to_numpy())
+    np.testing.assert_allclose(plant["y_float64"].to_numpy(), u, rtol=0, atol=1e-15)
+    held = STEP * np.concatenate([[0.0], np.cumsum(u[:-1])])
+    np.testing.assert_allclose(plant["x"].to_numpy(), held, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("keys, message", [
