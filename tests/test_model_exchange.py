@@ -288,6 +288,23 @@ def test_feedthrough_me_fmu_gets_its_inputs_at_t(tmp_path, built_test_fmu, fmi_v
     np.testing.assert_allclose(plant["x"].to_numpy(), held, rtol=0, atol=1e-9)
 
 
+def test_a_sweep_builds_model_exchange_units(tmp_path, built_test_fmu):
+    """A sweep over the decay rate k of dahlquist_input run as model exchange (the runner's
+    cached units go through the same interface choice): each row's mean of x is that of the
+    closed form exp(-k t) on the recorded samples."""
+    from cosim.analysis.sweep import sweep
+    fmu = built_test_fmu("dahlquist_input", 2)
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'[run]\nstop_time = 1.0\nstep = {STEP}\n[units.plant]\nfmu = "{fmu}"\n'
+                    'interface = "me"\nsolver = "DOP853"\nrtol = 1e-10\n')
+    table = sweep(str(path), grid={"plant.k": [0.5, 2.0]}, quantities=["m=mean(plant.x)"],
+                  jobs=1)
+    assert set(table["status"]) == {"completed"}
+    times = np.arange(round(1.0 / STEP) + 1) * STEP
+    for k, mean in zip(table["plant.k"], table["m"]):
+        assert mean == pytest.approx(np.mean(np.exp(-k * times)), abs=1e-9)
+
+
 @pytest.mark.parametrize("keys, message", [
     ({"solver": "cvodes"}, "units.plant.solver: expected one of 'cvode', 'RK45'"),
     ({"rtol": -1e-6}, "units.plant.rtol: expected a real number > 0"),

@@ -123,20 +123,23 @@ class ModelExchangeUnit(FmuUnit):
             try:
                 state_event, _, time = solver.step(time, t_next)
                 set_time(time)
-                step_event = (self._needs_completed_step
-                              and self._completed_integrator_step(time))
             except FMICallException:
                 raise self._error(f"integrating at t = {time:.6g} s") from None
             except RuntimeError as exc:  # the solver failed
                 raise FmuError(f"unit {self.name!r} ({self.path.name}): solver "
                                f"{self.solver!r} failed after t = {time:.6g} s: {exc}") from None
+            step_event = self._needs_completed_step and self._completed_integrator_step(time)
             if state_event or step_event or isclose(time, next_event):
                 self._event(time)
         if not self.feedthrough:
             self._get_outputs(t_end)
 
     def _completed_integrator_step(self, time: float) -> bool:
-        enter_event_mode, terminate = self._fmu.completedIntegratorStep()
+        """Whether the FMU asks for a step event after the solver's step to ``time``."""
+        try:
+            enter_event_mode, terminate = self._fmu.completedIntegratorStep()
+        except FMICallException:
+            raise self._error(f"completedIntegratorStep at t = {time:.6g} s") from None
         if terminate:
             raise self._terminated(time)
         return enter_event_mode
