@@ -128,7 +128,8 @@ class BusTap:
 
 class UnitCache:
     """Loaded FMU units of this process by (unit name, (FMU sha256, interface and solver
-    keys)), checked out for one run at a time (a worker with several threads gets one instance per concurrent run)."""
+    keys)), checked out for one run at a time (a worker with several threads gets one
+    instance per concurrent run)."""
 
     def __init__(self):
         self._free: dict[tuple[str, tuple], list] = {}

@@ -40,9 +40,11 @@ from cosim.core.native import NativeUnit
 from cosim.core.unit import Unit
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
-#: Per FMI version: the float type's name in the model description, and the per-step functions.
+#: Per FMI version: the float type's name in the model description, and the per-step set and
+#: get functions.
 _REAL_TYPE = {"2.0": "Real", "3.0": "Float64"}
-_IO_FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2GetReal"), "3.0": ("fmi3SetFloat64", "fmi3GetFloat64")}
+_IO_FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2GetReal"),
+                 "3.0": ("fmi3SetFloat64", "fmi3GetFloat64")}
 
 
 #: FMI 2 units by componentEnvironment, for the one logger fmpy's proxy allows per process.
