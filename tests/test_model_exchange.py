@@ -309,7 +309,7 @@ def test_a_sweep_builds_model_exchange_units(tmp_path, built_test_fmu):
     ({"solver": "cvodes"}, "units.plant.solver: expected one of 'cvode', 'RK45'"),
     ({"rtol": -1e-6}, "units.plant.rtol: expected a real number > 0"),
     ({"max_step": 0.0}, "units.plant.max_step: expected a real number > 0"),
-    ({"interface": "cs"}, "units.plant: unit 'plant': interface: osc.fmu has no co-simulation "
+    ({"interface": "cs"}, "units.plant.interface: osc.fmu (unit 'plant') has no co-simulation "
                           "interface; expected one of ['me']"),
 ])
 def test_bad_solver_keys_are_one_line(tmp_path, oscillator, keys, message):
@@ -341,7 +341,7 @@ def test_interface_me_on_a_co_simulation_only_fmu(tmp_path, flexible_joint_fmu):
     path = tmp_path / "cs.toml"
     path.write_text(f'[run]\nstop_time = 0.1\n[units.arm]\nfmu = "{fmu}"\n'
                     'interface = "me"\n')
-    with pytest.raises(ScenarioError, match=r"units\.arm: unit 'arm': interface: .* has no "
+    with pytest.raises(ScenarioError, match=r"units\.arm\.interface: .* \(unit 'arm'\) has no "
                                             r"model-exchange interface; expected one of "
                                             r"\['cs'\]$"):
         load_scenario(path).build_system()
@@ -351,5 +351,6 @@ def test_solver_keys_on_a_co_simulation_unit(tmp_path, flexible_joint_fmu):
     path = tmp_path / "cs.toml"
     path.write_text(f'[run]\nstop_time = 0.1\n[units.arm]\nfmu = "{flexible_joint_fmu}"\n'
                     'solver = "RK45"\n')
-    with pytest.raises(ScenarioError, match="solver: applies to model-exchange units only"):
+    with pytest.raises(ScenarioError, match=r"units\.arm\.solver: applies to model-exchange "
+                                            r"units only"):
         load_scenario(path).build_system()

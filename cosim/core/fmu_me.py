@@ -190,25 +190,22 @@ def fmu_unit(name: str, path: str | Path, parameters: dict[str, float] | None = 
              interface: str | None = None, **solver) -> FmuUnit:
     """The unit of the FMU at ``path``: ``interface`` "cs" (FmuUnit) or "me"
     (ModelExchangeUnit with the ``solver`` keys of schema.SOLVER_KEYS); None: "cs" if the FMU
-    has co-simulation, else "me". ValueError (one line naming the unit and key) when the FMU
-    lacks the interface asked for, or solver keys are given for a co-simulation unit."""
+    has co-simulation, else "me". ParamError naming the key (``interface`` or a solver key)
+    when the FMU lacks the interface asked for, or solver keys are given for a co-simulation
+    unit; ValueError naming the unit for a bad solver value."""
     md = read_description(path, name)
     has = {"cs": md.coSimulation is not None, "me": md.modelExchange is not None}
-    try:
-        interface = schema.INTERFACE.check(interface)
-    except ParamError as exc:
-        raise ValueError(f"unit {name!r}: {exc}") from None
+    interface = schema.INTERFACE.check(interface)
     if interface is None:
         interface = "cs" if has["cs"] or not has["me"] else "me"
     elif not has[interface]:
-        offered = [k for k, v in has.items() if v]
-        raise ValueError(f"unit {name!r}: interface: {Path(path).name} has no "
-                         f"{'co-simulation' if interface == 'cs' else 'model-exchange'} "
-                         f"interface; expected one of {offered}")
+        kind = "co-simulation" if interface == "cs" else "model-exchange"
+        raise ParamError("interface", f"{Path(path).name} (unit {name!r}) has no {kind} "
+                                      f"interface; expected one of "
+                                      f"{[k for k, v in has.items() if v]}")
     if interface == "me":
         return ModelExchangeUnit(name, path, parameters, **solver)
     if solver:
-        raise ValueError(f"unit {name!r}: {', '.join(sorted(solver))}: applies to "
-                         "model-exchange units only (interface = \"me\"), not to "
-                         f"co-simulation ones")
+        raise ParamError(min(solver), f"applies to model-exchange units only (interface = "
+                                      f"\"me\"), not to the co-simulation unit {name!r}")
     return FmuUnit(name, path, parameters)

@@ -200,6 +200,8 @@ def _make_unit(path: Path, name: str, spec: dict, run_seed: int | None) -> Unit:
         _check_fmu_parameters(path, key, fmu, params)
         try:
             unit = fmu_unit_of(name, fmu, params, spec)
+        except ParamError as exc:  # the interface or a solver key
+            raise ScenarioError(path, f"{key}.{exc.name}", exc.reason) from None
         except (KeyError, ValueError) as exc:
             raise ScenarioError(path, key, _message(exc)) from None
     if "period" in spec:
