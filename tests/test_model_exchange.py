@@ -354,3 +354,22 @@ def test_solver_keys_on_a_co_simulation_unit(tmp_path, flexible_joint_fmu):
     with pytest.raises(ScenarioError, match=r"units\.arm\.solver: applies to model-exchange "
                                             r"units only"):
         load_scenario(path).build_system()
+
+
+def test_a_plant_unit_can_run_as_model_exchange(tmp_path, flexible_joint_fmu):
+    """A `plant` (its generated FMU has both interfaces) takes `interface = "me"`: the unit is
+    then integrated by the master, as the same FMU given as a file."""
+    from cosim.core.fmu_me import ModelExchangeUnit
+    path = tmp_path / "plant.toml"
+    path.write_text('[run]\nstop_time = 0.1\n[units.arm]\nplant = "flexible_joint"\n'
+                    'interface = "me"\nsolver = "Radau"\n')
+    (unit,) = load_scenario(path).build_system().units
+    assert isinstance(unit, ModelExchangeUnit) and unit.solver == "Radau"
+
+
+def test_solver_keys_on_a_python_unit(tmp_path):
+    path = tmp_path / "py.toml"
+    path.write_text('[run]\nstop_time = 0.1\n[units.ref]\ntype = "step"\nrtol = 1e-6\n')
+    with pytest.raises(ScenarioError, match=r"units\.ref\.rtol: applies to 'plant' and 'fmu' "
+                                            r"units only, not to 'type' units"):
+        load_scenario(path)

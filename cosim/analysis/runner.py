@@ -233,7 +233,7 @@ def _run(spec: RunSpec, blobs: dict, checked_out: list) -> tuple[str, str, dict]
             continue
         fmu = str(_fmu_path(scenario.path, unit_spec["fmu"]))
         sha = spec.fmus.get(fmu) or _sha256(fmu)
-        key = (sha, *(unit_spec.get(k) for k in schema.FMU_ONLY))  # a solver override: anew
+        key = (sha, *(unit_spec.get(k) for k in schema.FMU_KEYS))  # a solver override: anew
         unit = _CACHE.checkout(name, local_fmu(fmu, sha, blobs.get(sha)), key, unit_spec)
         checked_out.append((unit, key))
         if "period" in unit_spec:

@@ -159,11 +159,12 @@ def _unit_spec(path: Path, name: str, spec) -> dict:
         raise ScenarioError(path, key, "expected exactly one of 'plant' (a plant id or module "
                                        "path), 'fmu' (an FMU file) or 'type' (a Python unit), "
                                        f"got {kinds or 'none'}")
-    for only, kind in ((schema.PLANT_ONLY, "plant"), (schema.FMU_ONLY, "fmu")):
+    for only, allowed in ((schema.PLANT_ONLY, ("plant",)), (schema.FMU_KEYS, ("plant", "fmu"))):
         for other in only:
-            if other in spec and kinds[0] != kind:
-                raise ScenarioError(path, f"{key}.{other}", f"applies to {kind!r} units only, "
-                                                           f"not to {kinds[0]!r} units")
+            if other in spec and kinds[0] not in allowed:
+                raise ScenarioError(path, f"{key}.{other}", f"applies to "
+                                    f"{' and '.join(map(repr, allowed))} units only, not to "
+                                    f"{kinds[0]!r} units")
     if kinds[0] != "type":
         for pname, value in checked["parameters"].items():
             try:

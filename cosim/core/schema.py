@@ -81,7 +81,8 @@ PERIOD = Param("period", "int", 1, "the unit samples every `period` steps and ho
                "in between", unit="steps", lower=1)
 #: How an `fmu` unit runs its FMU: co-simulation or model exchange (cosim.core.fmu_me).
 INTERFACES = ("cs", "me")
-INTERFACE = Param("interface", "str", None, "how an `fmu` runs when it has both interfaces: "
+INTERFACE = Param("interface", "str", None, "how an `fmu` or `plant` FMU runs when it has both "
+                  "interfaces (plant FMUs do): "
                   "`\"cs\"` (co-simulation: the FMU steps itself) or `\"me\"` (model "
                   "exchange: the master integrates it with `solver`; docs/model_exchange.md)",
                   choices=INTERFACES, nullable=True,
@@ -106,7 +107,8 @@ UNIT_KINDS = (PLANT, FMU, TYPE)
 UNIT_KEYS = UNIT_KINDS + (PARAMETERS, OPTIONS, FMI_VERSION, GEOMETRY_OUTPUTS, PERIOD,
                           INTERFACE) + SOLVER_KEYS
 PLANT_ONLY = ("options", "fmi_version", "geometry_outputs")
-FMU_ONLY = ("interface",) + tuple(p.name for p in SOLVER_KEYS)
+#: The keys of every FMU unit (a `plant`'s FMU has both interfaces too).
+FMU_KEYS = ("interface",) + tuple(p.name for p in SOLVER_KEYS)
 
 FMU_PARAMETER = Param("value", "float", doc="an FMU parameter's start value")
 
