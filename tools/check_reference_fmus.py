@@ -1,7 +1,8 @@
 """Run every FMU of a directory through flexcosim's master and through fmpy, and compare.
 
     .venv/bin/python tools/check_reference_fmus.py DIR [--step S] [--stop-time T]
-                                                   [--interface cs|me] [--rtol R] [--atol A]
+                                                   [--interface cs|me] [--max-steps N]
+                                                   [--rtol R] [--atol A]
 
 For each ``DIR/**/*.fmu`` (sorted): a scenario with the FMU as its only unit runs through the
 normal run path (``cosim.core.run.run``, recording to MCAP and reading it back), and fmpy's
@@ -9,7 +10,8 @@ normal run path (``cosim.core.run.run``, recording to MCAP and reading it back),
 interval (model exchange, fmpy's CVODE). Every output both recorded is compared at the common
 sample times. The master is asked, never second-guessed: what it refuses shows as
 "not supported: <its own message>", so FMUs it learns to take later are compared without a
-change here. ``--interface me`` writes the unit key ``interface = "me"`` into the scenario.
+change here. ``--interface cs|me`` writes the unit key ``interface = "cs"|"me"`` into the
+scenario; without it the master chooses (co-simulation where the FMU has it).
 
 Prints one Markdown table row per FMU: file, FMI version, interface, outputs compared, max
 absolute and relative difference, status (agree / differ / not supported / failed). Exit
@@ -32,6 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 DEFAULT_STOP_TIME = 1.0  # s, for an FMU without a DefaultExperiment stopTime
 DEFAULT_STEP = 1e-3      # s, for an FMU without a DefaultExperiment stepSize
+MAX_STEPS = 100_000      # default --max-steps: longer runs are skipped, not started
 UNIT = "fmu"             # the unit's name in the generated scenario
 
 
@@ -55,11 +58,13 @@ def first_line(exc: BaseException) -> str:
 
 
 def compare_fmu(path: Path, step: float | None = None, stop_time: float | None = None,
-                interface: str | None = None, rtol: float = 1e-6, atol: float = 1e-9) -> Row:
+                interface: str | None = None, rtol: float = 1e-6, atol: float = 1e-9,
+                max_steps: int = MAX_STEPS) -> Row:
     """Run FMU ``path`` through the master and through fmpy; ``interface`` "cs"/"me" (None:
     co-simulation if the FMU has it, else model exchange). Samples agree when
     |master − fmpy| <= atol + rtol·|fmpy|. ``step``/``stop_time`` [s]: default the FMU's
-    DefaultExperiment (else 1 ms and 1 s); the stop time is rounded to whole steps."""
+    DefaultExperiment (else 1 ms and 1 s); the stop time is rounded to whole steps. Both runs
+    start at t = 0 (the master's start); more than ``max_steps`` steps: skipped."""
     from fmpy import read_model_description
     row = Row(path.name)
     try:
@@ -68,18 +73,28 @@ def compare_fmu(path: Path, step: float | None = None, stop_time: float | None =
         row.status = f"failed: cannot read modelDescription.xml: {first_line(exc)}"
         return row
     row.fmi_version = md.fmiVersion
-    interface = interface or ("cs" if md.coSimulation is not None else "me")
-    row.interface = interface.upper()
+    asked = interface
+    interface = interface or ("cs" if md.coSimulation is not None else
+                              "me" if md.modelExchange is not None else None)
+    row.interface = interface.upper() if interface else "neither"
     experiment = md.defaultExperiment
     step = step or (experiment and experiment.stepSize and float(experiment.stepSize)) \
         or DEFAULT_STEP
     stop_time = stop_time or (experiment and experiment.stopTime and float(experiment.stopTime)) \
         or DEFAULT_STOP_TIME
-    stop_time = step * max(1, round(stop_time / step))
+    steps = max(1, round(stop_time / step))
+    if steps > max_steps:
+        row.status = (f"skipped: {stop_time:g} s / {step:g} s is {steps:.3g} steps, over "
+                      f"--max-steps {max_steps}")
+        return row
+    stop_time = step * steps
     with tempfile.TemporaryDirectory(prefix="check-fmu-") as tmp:
-        master = _master_run(path, Path(tmp), step, stop_time, interface)
+        master = _master_run(path, Path(tmp), step, stop_time, asked)
     if isinstance(master, str):
         row.status = master
+        return row
+    if interface is None:
+        row.status = "not supported by fmpy's simulate_fmu: neither CS nor ME"
         return row
     try:
         reference = _fmpy_run(path, step, stop_time, interface)
@@ -100,11 +115,12 @@ def compare_fmu(path: Path, step: float | None = None, stop_time: float | None =
     return row
 
 
-def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface: str):
-    """{output: (times, values)} recorded by the master, or the status line of its refusal."""
+def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface: str | None):
+    """{output: (times, values)} recorded by the master, or the status line of its refusal.
+    ``interface``: the one asked for (a unit key in the scenario), None: the master's choice."""
     from cosim.core.run import run
     scenario = tmp / "scenario.toml"
-    key = '\ninterface = "me"' if interface == "me" else ""
+    key = f'\ninterface = "{interface}"' if interface else ""
     scenario.write_text(f"[run]\nstop_time = {stop_time!r}\nstep = {step!r}\n\n"
                         f"[units.{UNIT}]\nfmu = {json.dumps(str(path.resolve()))}{key}\n")
     try:
@@ -121,7 +137,8 @@ def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface:
 def _fmpy_run(path: Path, step: float, stop_time: float, interface: str):
     from fmpy import simulate_fmu
     kind = "CoSimulation" if interface == "cs" else "ModelExchange"
-    return simulate_fmu(str(path), fmi_type=kind, stop_time=stop_time, output_interval=step)
+    return simulate_fmu(str(path), fmi_type=kind, start_time=0.0, stop_time=stop_time,
+                        output_interval=step)
 
 
 def _aligned(master: dict, reference, outputs: list[str], step: float):
@@ -168,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
                         "DefaultExperiment stopTime, else 1 s)")
     parser.add_argument("--interface", choices=("cs", "me"), help="default: co-simulation "
                         "where the FMU has it, else model exchange")
+    parser.add_argument("--max-steps", type=int, default=MAX_STEPS, help="skip an FMU whose "
+                        "run would take more steps (default %(default)s)")
     parser.add_argument("--rtol", type=float, default=1e-6, help="agreement: relative part")
     parser.add_argument("--atol", type=float, default=1e-9, help="agreement: absolute part")
     args = parser.parse_args(argv)
@@ -179,8 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     if not fmus:
         print(f"check_reference_fmus: no *.fmu under {str(args.directory)!r}", file=sys.stderr)
         return 2
-    rows = [compare_fmu(p, args.step, args.stop_time, args.interface, args.rtol, args.atol)
-            for p in fmus]
+    rows = [compare_fmu(p, args.step, args.stop_time, args.interface, args.rtol, args.atol,
+                        args.max_steps) for p in fmus]
     print(table(rows))
     return 1 if any(r.status == "differ" or "failed" in r.status for r in rows) else 0
 
