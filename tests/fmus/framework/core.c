@@ -6,6 +6,13 @@
 #include <stdlib.h>
 #include <string.h>
 
+#define ALL_STATES (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS | \
+                    S_TERMINATED | S_ERROR)
+#define READ_STATES (S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS | S_TERMINATED)
+#define WRITE_STATES (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS)
+#define ME_STATES (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
+#define BIT(type) (1u << (type))
+
 /* Provided by the FMI layer: hand one message to the importer's logger. */
 static void layer_log(const Instance *m, int status, const char *message);
 
@@ -37,6 +44,15 @@ static bool allowed(Instance *m, const char *function, unsigned states) {
     if (m == NULL) return false;
     if (m->state & states) return true;
     fail(m, function, "not allowed in state %d", (int)m->state);
+    return false;
+}
+
+/* allowed(), and an array argument of the length expected. */
+static bool allowed_array(Instance *m, const char *function, unsigned states, size_t given,
+                          size_t expected) {
+    if (!allowed(m, function, states)) return false;
+    if (given == expected) return true;
+    fail(m, function, "%zu values for %zu expected", given, expected);
     return false;
 }
 

@@ -1,12 +1,6 @@
 /* The FMI 2.0 layer (model exchange and co-simulation) over core.c. */
 #include "fmi2Functions.h"
 
-#define ALL_STATES (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS | \
-                    S_TERMINATED | S_ERROR)
-#define READ_STATES (S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS | S_TERMINATED)
-#define WRITE_STATES (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS)
-#define BIT(type) (1u << (type))
-
 static void layer_log(const Instance *m, int status, const char *message) {
     const fmi2CallbackFunctions *functions = m->callbacks;
     if (functions != NULL && functions->logger != NULL)
@@ -73,87 +67,50 @@ fmi2Status fmi2Reset(fmi2Component c) {
     return fmi2OK;
 }
 
-/* Get and set: FMI 2 Integer carries Integer and Enumeration, Boolean is an int. */
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[]) {
-    size_t i;
-    if (!allowed(c, "fmi2GetReal", READ_STATES)) return fmi2Error;
-    refresh(c);
-    for (i = 0; i < nvr; i++) {
-        const Value *v = readable(c, "fmi2GetReal", vr[i], BIT(T_FLOAT64));
-        if (v == NULL) return fmi2Error;
-        value[i] = v->f64;
-    }
-    return fmi2OK;
+/* Get and set, one definition per FMI 2 type: Integer carries Integer and Enumeration
+ * (stored as i64), Boolean is an int. READ(v, vr) and WRITE(v, vr, value) convert. */
+#define ACCESSORS(Name, CType, types, READ, WRITE)                                            \
+fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,        \
+                         CType value[]) {                                                    \
+    size_t i;                                                                                \
+    if (!allowed(c, "fmi2Get" #Name, READ_STATES)) return fmi2Error;                         \
+    refresh(c);                                                                              \
+    for (i = 0; i < nvr; i++) {                                                              \
+        const Value *v = readable(c, "fmi2Get" #Name, vr[i], types);                         \
+        if (v == NULL) return fmi2Error;                                                     \
+        value[i] = READ(v, vr[i]);                                                           \
+    }                                                                                        \
+    return fmi2OK;                                                                           \
+}                                                                                            \
+fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,        \
+                         const CType value[]) {                                              \
+    size_t i;                                                                                \
+    if (!allowed(c, "fmi2Set" #Name, WRITE_STATES)) return fmi2Error;                        \
+    for (i = 0; i < nvr; i++) {                                                              \
+        Value *v = writable(c, "fmi2Set" #Name, vr[i], types);                               \
+        if (v == NULL) return fmi2Error;                                                     \
+        WRITE(v, vr[i], value[i]);                                                           \
+    }                                                                                        \
+    return fmi2OK;                                                                           \
 }
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[]) {
-    size_t i;
-    if (!allowed(c, "fmi2GetInteger", READ_STATES)) return fmi2Error;
-    refresh(c);
-    for (i = 0; i < nvr; i++) {
-        const Value *v = readable(c, "fmi2GetInteger", vr[i], BIT(T_INT32) | BIT(T_ENUMERATION));
-        if (v == NULL) return fmi2Error;
-        value[i] = VARIABLES[vr[i]].type == T_INT32 ? v->i32 : (fmi2Integer)v->i64;
-    }
-    return fmi2OK;
-}
+#define READ_REAL(v, vr) ((v)->f64)
+#define WRITE_REAL(v, vr, x) ((v)->f64 = (x))
+#define IS_INT32(vr) (VARIABLES[vr].type == T_INT32)
+#define READ_INTEGER(v, vr) (IS_INT32(vr) ? (v)->i32 : (fmi2Integer)(v)->i64)
+#define WRITE_INTEGER(v, vr, x) (IS_INT32(vr) ? ((v)->i32 = (x)) : ((v)->i64 = (x)))
+#define READ_BOOLEAN(v, vr) ((v)->b ? fmi2True : fmi2False)
+#define WRITE_BOOLEAN(v, vr, x) ((v)->b = (x) != fmi2False)
 
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[]) {
-    size_t i;
-    if (!allowed(c, "fmi2GetBoolean", READ_STATES)) return fmi2Error;
-    refresh(c);
-    for (i = 0; i < nvr; i++) {
-        const Value *v = readable(c, "fmi2GetBoolean", vr[i], BIT(T_BOOLEAN));
-        if (v == NULL) return fmi2Error;
-        value[i] = v->b ? fmi2True : fmi2False;
-    }
-    return fmi2OK;
-}
+ACCESSORS(Real, fmi2Real, BIT(T_FLOAT64), READ_REAL, WRITE_REAL)
+ACCESSORS(Integer, fmi2Integer, BIT(T_INT32) | BIT(T_ENUMERATION), READ_INTEGER, WRITE_INTEGER)
+ACCESSORS(Boolean, fmi2Boolean, BIT(T_BOOLEAN), READ_BOOLEAN, WRITE_BOOLEAN)
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[]) {
     (void)vr; (void)value;
     if (!allowed(c, "fmi2GetString", READ_STATES)) return fmi2Error;
     return nvr == 0 ? fmi2OK : (fmi2Status)fail(c, "fmi2GetString", "this FMU has no String variables");
-}
-
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[]) {
-    size_t i;
-    if (!allowed(c, "fmi2SetReal", WRITE_STATES)) return fmi2Error;
-    for (i = 0; i < nvr; i++) {
-        Value *v = writable(c, "fmi2SetReal", vr[i], BIT(T_FLOAT64));
-        if (v == NULL) return fmi2Error;
-        v->f64 = value[i];
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[]) {
-    size_t i;
-    if (!allowed(c, "fmi2SetInteger", WRITE_STATES)) return fmi2Error;
-    for (i = 0; i < nvr; i++) {
-        Value *v = writable(c, "fmi2SetInteger", vr[i], BIT(T_INT32) | BIT(T_ENUMERATION));
-        if (v == NULL) return fmi2Error;
-        if (VARIABLES[vr[i]].type == T_INT32) v->i32 = value[i]; else v->i64 = value[i];
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[]) {
-    size_t i;
-    if (!allowed(c, "fmi2SetBoolean", WRITE_STATES)) return fmi2Error;
-    for (i = 0; i < nvr; i++) {
-        Value *v = writable(c, "fmi2SetBoolean", vr[i], BIT(T_BOOLEAN));
-        if (v == NULL) return fmi2Error;
-        v->b = value[i] != fmi2False;
-    }
-    return fmi2OK;
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -233,29 +190,25 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
-    if (!allowed(c, "fmi2SetContinuousStates", S_CONTINUOUS)) return fmi2Error;
-    if (nx != N_STATES) return (fmi2Status)fail(c, "fmi2SetContinuousStates", "%zu states given, the FMU has %d", nx, N_STATES);
+    if (!allowed_array(c, "fmi2SetContinuousStates", S_CONTINUOUS, nx, N_STATES)) return fmi2Error;
     set_states(c, x);
     return fmi2OK;
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
-    if (!allowed(c, "fmi2GetDerivatives", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)) return fmi2Error;
-    if (nx != N_STATES) return (fmi2Status)fail(c, "fmi2GetDerivatives", "%zu derivatives asked, the FMU has %d states", nx, N_STATES);
+    if (!allowed_array(c, "fmi2GetDerivatives", ME_STATES, nx, N_STATES)) return fmi2Error;
     get_derivatives(c, dx);
     return fmi2OK;
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
-    if (!allowed(c, "fmi2GetEventIndicators", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)) return fmi2Error;
-    if (nz != N_EVENT_INDICATORS) return (fmi2Status)fail(c, "fmi2GetEventIndicators", "%zu indicators asked, the FMU has %d", nz, N_EVENT_INDICATORS);
+    if (!allowed_array(c, "fmi2GetEventIndicators", ME_STATES, nz, N_EVENT_INDICATORS)) return fmi2Error;
     get_event_indicators(c, z);
     return fmi2OK;
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    if (!allowed(c, "fmi2GetContinuousStates", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)) return fmi2Error;
-    if (nx != N_STATES) return (fmi2Status)fail(c, "fmi2GetContinuousStates", "%zu states asked, the FMU has %d", nx, N_STATES);
+    if (!allowed_array(c, "fmi2GetContinuousStates", ME_STATES, nx, N_STATES)) return fmi2Error;
     get_states(c, x);
     return fmi2OK;
 }

@@ -1,13 +1,6 @@
 /* The FMI 3.0 layer (model exchange and co-simulation) over core.c. */
 #include "fmi3Functions.h"
 
-#define ALL_STATES (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS | \
-                    S_TERMINATED | S_ERROR)
-#define READ_STATES (S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS | S_TERMINATED)
-#define WRITE_STATES (S_INSTANTIATED | S_INITIALIZATION | S_STEP | S_EVENT | S_CONTINUOUS)
-#define ME_STATES (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
-#define BIT(type) (1u << (type))
-
 static void layer_log(const Instance *m, int status, const char *message) {
     fmi3LogMessageCallback log = (fmi3LogMessageCallback)m->logger;
     if (log != NULL)
@@ -17,11 +10,6 @@ static void layer_log(const Instance *m, int status, const char *message) {
 
 static fmi3Status unsupported(fmi3Instance instance, const char *function) {
     return (fmi3Status)fail(instance, function, "not supported by this FMU");
-}
-
-static fmi3Status count_mismatch(fmi3Instance instance, const char *function, size_t given,
-                                 size_t expected) {
-    return (fmi3Status)fail(instance, function, "%zu values for %zu expected", given, expected);
 }
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -120,8 +108,8 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 fmi3Status fmi3Get##Name(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,  \
                          CType values[], size_t nValues) {                                   \
     size_t i;                                                                                \
-    if (!allowed(instance, "fmi3Get" #Name, READ_STATES)) return fmi3Error;                  \
-    if (nValues != nvr) return count_mismatch(instance, "fmi3Get" #Name, nValues, nvr);       \
+    if (!allowed_array(instance, "fmi3Get" #Name, READ_STATES, nValues, nvr))                \
+        return fmi3Error;                                                                    \
     refresh(instance);                                                                       \
     for (i = 0; i < nvr; i++) {                                                              \
         const Value *v = readable(instance, "fmi3Get" #Name, vr[i], types);                  \
@@ -133,8 +121,8 @@ fmi3Status fmi3Get##Name(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3Set##Name(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,  \
                          const CType values[], size_t nValues) {                             \
     size_t i;                                                                                \
-    if (!allowed(instance, "fmi3Set" #Name, WRITE_STATES)) return fmi3Error;                 \
-    if (nValues != nvr) return count_mismatch(instance, "fmi3Set" #Name, nValues, nvr);       \
+    if (!allowed_array(instance, "fmi3Set" #Name, WRITE_STATES, nValues, nvr))               \
+        return fmi3Error;                                                                    \
     for (i = 0; i < nvr; i++) {                                                              \
         Value *v = writable(instance, "fmi3Set" #Name, vr[i], types);                        \
         if (v == NULL) return fmi3Error;                                                     \
@@ -172,8 +160,7 @@ fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues) {
     size_t i;
-    if (!allowed(instance, "fmi3GetBinary", READ_STATES)) return fmi3Error;
-    if (nValues != nvr) return count_mismatch(instance, "fmi3GetBinary", nValues, nvr);
+    if (!allowed_array(instance, "fmi3GetBinary", READ_STATES, nValues, nvr)) return fmi3Error;
     refresh(instance);
     for (i = 0; i < nvr; i++) {
         const Value *v = readable(instance, "fmi3GetBinary", vr[i], BIT(T_BINARY));
@@ -187,8 +174,7 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
     size_t i;
-    if (!allowed(instance, "fmi3SetBinary", WRITE_STATES)) return fmi3Error;
-    if (nValues != nvr) return count_mismatch(instance, "fmi3SetBinary", nValues, nvr);
+    if (!allowed_array(instance, "fmi3SetBinary", WRITE_STATES, nValues, nvr)) return fmi3Error;
     for (i = 0; i < nvr; i++) {
         Value *v = writable(instance, "fmi3SetBinary", vr[i], BIT(T_BINARY));
         if (v == NULL) return fmi3Error;
@@ -361,29 +347,25 @@ fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 x[], size_t nx) {
-    if (!allowed(instance, "fmi3SetContinuousStates", S_CONTINUOUS)) return fmi3Error;
-    if (nx != N_STATES) return count_mismatch(instance, "fmi3SetContinuousStates", nx, N_STATES);
+    if (!allowed_array(instance, "fmi3SetContinuousStates", S_CONTINUOUS, nx, N_STATES)) return fmi3Error;
     set_states(instance, x);
     return fmi3OK;
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 dx[], size_t nx) {
-    if (!allowed(instance, "fmi3GetContinuousStateDerivatives", ME_STATES)) return fmi3Error;
-    if (nx != N_STATES) return count_mismatch(instance, "fmi3GetContinuousStateDerivatives", nx, N_STATES);
+    if (!allowed_array(instance, "fmi3GetContinuousStateDerivatives", ME_STATES, nx, N_STATES)) return fmi3Error;
     get_derivatives(instance, dx);
     return fmi3OK;
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 z[], size_t nz) {
-    if (!allowed(instance, "fmi3GetEventIndicators", ME_STATES)) return fmi3Error;
-    if (nz != N_EVENT_INDICATORS) return count_mismatch(instance, "fmi3GetEventIndicators", nz, N_EVENT_INDICATORS);
+    if (!allowed_array(instance, "fmi3GetEventIndicators", ME_STATES, nz, N_EVENT_INDICATORS)) return fmi3Error;
     get_event_indicators(instance, z);
     return fmi3OK;
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_t nx) {
-    if (!allowed(instance, "fmi3GetContinuousStates", ME_STATES)) return fmi3Error;
-    if (nx != N_STATES) return count_mismatch(instance, "fmi3GetContinuousStates", nx, N_STATES);
+    if (!allowed_array(instance, "fmi3GetContinuousStates", ME_STATES, nx, N_STATES)) return fmi3Error;
     get_states(instance, x);
     return fmi3OK;
 }
@@ -391,8 +373,8 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 x[], size_
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                              size_t nx) {
     size_t i;
-    if (!allowed(instance, "fmi3GetNominalsOfContinuousStates", ALL_STATES & ~S_ERROR)) return fmi3Error;
-    if (nx != N_STATES) return count_mismatch(instance, "fmi3GetNominalsOfContinuousStates", nx, N_STATES);
+    if (!allowed_array(instance, "fmi3GetNominalsOfContinuousStates", ALL_STATES & ~S_ERROR, nx,
+                       N_STATES)) return fmi3Error;
     for (i = 0; i < nx; i++) nominals[i] = 1.0;
     return fmi3OK;
 }
