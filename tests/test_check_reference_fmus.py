@@ -28,6 +28,14 @@ def test_master_and_fmpy_agree_on_a_bouncing_ball(fmu_dir):
     assert row.status == "agree" and row.max_abs < 1e-9
 
 
+def test_master_and_fmpy_agree_in_model_exchange(fmu_dir):
+    """Both integrate with CVODE at rtol 1e-8 and max step stop/50: the bounce times and the
+    samples agree far inside the 1e-6 relative agreement tolerance (measured 5e-13)."""
+    row = tool.compare_fmu(fmu_dir / "bouncing_ball-fmi3.fmu", step=0.01, stop_time=2.0,
+                           interface="me")
+    assert (row.interface, row.outputs, row.status) == ("ME", ["h", "v"], "agree")
+
+
 def test_table_has_a_row_per_fmu_and_reports_refusals(fmu_dir, capsys):
     """stair's Integer output: compared once the master records Integers, until then the
     master's own refusal as the status; never an exception."""

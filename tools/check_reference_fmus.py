@@ -2,12 +2,12 @@
 
     .venv/bin/python tools/check_reference_fmus.py DIR [--step S] [--stop-time T]
                                                    [--interface cs|me] [--max-steps N]
-                                                   [--rtol R] [--atol A]
+                                                   [--solver-rtol R] [--rtol R] [--atol A]
 
 For each ``DIR/**/*.fmu`` (sorted): a scenario with the FMU as its only unit runs through the
 normal run path (``cosim.core.run.run``, recording to MCAP and reading it back), and fmpy's
 ``simulate_fmu`` runs the same FMU with the same communication step (co-simulation) or output
-interval (model exchange, fmpy's CVODE). Every output both recorded is compared at the common
+interval (model exchange: CVODE on both sides, same tolerance and largest step). Every output both recorded is compared at the common
 sample times. The master is asked, never second-guessed: what it refuses shows as
 "not supported: <its own message>", so FMUs it learns to take later are compared without a
 change here. ``--interface cs|me`` writes the unit key ``interface = "cs"|"me"`` into the
@@ -35,6 +35,7 @@ sys.path.insert(0, str(ROOT))
 DEFAULT_STOP_TIME = 1.0  # s, for an FMU without a DefaultExperiment stopTime
 DEFAULT_STEP = 1e-3      # s, for an FMU without a DefaultExperiment stepSize
 MAX_STEPS = 100_000      # default --max-steps: longer runs are skipped, not started
+SOLVER_RTOL = 1e-8       # default --solver-rtol: CVODE's relative tolerance on both sides (ME)
 UNIT = "fmu"             # the unit's name in the generated scenario
 
 
@@ -59,12 +60,14 @@ def first_line(exc: BaseException) -> str:
 
 def compare_fmu(path: Path, step: float | None = None, stop_time: float | None = None,
                 interface: str | None = None, rtol: float = 1e-6, atol: float = 1e-9,
-                max_steps: int = MAX_STEPS) -> Row:
+                max_steps: int = MAX_STEPS, solver_rtol: float = SOLVER_RTOL) -> Row:
     """Run FMU ``path`` through the master and through fmpy; ``interface`` "cs"/"me" (None:
     co-simulation if the FMU has it, else model exchange). Samples agree when
     |master − fmpy| <= atol + rtol·|fmpy|. ``step``/``stop_time`` [s]: default the FMU's
     DefaultExperiment (else 1 ms and 1 s); the stop time is rounded to whole steps. Both runs
-    start at t = 0 (the master's start); more than ``max_steps`` steps: skipped."""
+    start at t = 0 (the master's start); more than ``max_steps`` steps: skipped. Model
+    exchange: both integrate with CVODE at relative tolerance ``solver_rtol`` and fmpy's
+    largest step, stop time / 50 (unit keys ``rtol``, ``max_step`` for the master)."""
     from fmpy import read_model_description
     row = Row(path.name)
     try:
@@ -89,7 +92,8 @@ def compare_fmu(path: Path, step: float | None = None, stop_time: float | None =
         return row
     stop_time = step * steps
     with tempfile.TemporaryDirectory(prefix="check-fmu-") as tmp:
-        master = _master_run(path, Path(tmp), step, stop_time, asked)
+        master = _master_run(path, Path(tmp), step, stop_time, asked,
+                             solver_rtol if interface == "me" else None)
     if isinstance(master, str):
         row.status = master
         return row
@@ -97,7 +101,7 @@ def compare_fmu(path: Path, step: float | None = None, stop_time: float | None =
         row.status = "not supported by fmpy's simulate_fmu: neither CS nor ME"
         return row
     try:
-        reference = _fmpy_run(path, step, stop_time, interface)
+        reference = _fmpy_run(path, step, stop_time, interface, solver_rtol)
     except Exception as exc:  # fmpy raises plain Exception and FMICallException
         row.status = f"fmpy failed: {first_line(exc)}"
         return row
@@ -115,12 +119,16 @@ def compare_fmu(path: Path, step: float | None = None, stop_time: float | None =
     return row
 
 
-def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface: str | None):
+def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface: str | None,
+                solver_rtol: float | None):
     """{output: (times, values)} recorded by the master, or the status line of its refusal.
-    ``interface``: the one asked for (a unit key in the scenario), None: the master's choice."""
+    ``interface``: the one asked for (a unit key in the scenario), None: the master's choice;
+    ``solver_rtol``: for model exchange, the solver's keys (None: co-simulation)."""
     from cosim.core.run import run
     scenario = tmp / "scenario.toml"
     key = f'\ninterface = "{interface}"' if interface else ""
+    if solver_rtol is not None:
+        key += f"\nrtol = {solver_rtol!r}\nmax_step = {stop_time / 50!r}"
     scenario.write_text(f"[run]\nstop_time = {stop_time!r}\nstep = {step!r}\n\n"
                         f"[units.{UNIT}]\nfmu = {json.dumps(str(path.resolve()))}{key}\n")
     try:
@@ -134,19 +142,25 @@ def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface:
     return {c: (times, frame[c].to_numpy(dtype=float)) for c in frame.columns}
 
 
-def _fmpy_run(path: Path, step: float, stop_time: float, interface: str):
+def _fmpy_run(path: Path, step: float, stop_time: float, interface: str,
+              solver_rtol: float):
     from fmpy import simulate_fmu
-    kind = "CoSimulation" if interface == "cs" else "ModelExchange"
-    return simulate_fmu(str(path), fmi_type=kind, start_time=0.0, stop_time=stop_time,
+    if interface == "cs":
+        return simulate_fmu(str(path), fmi_type="CoSimulation", start_time=0.0,
+                            stop_time=stop_time, output_interval=step)
+    return simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode",
+                        relative_tolerance=solver_rtol, start_time=0.0, stop_time=stop_time,
                         output_interval=step)
 
 
 def _aligned(master: dict, reference, outputs: list[str], step: float):
-    """Master and fmpy values (flattened over ``outputs``) at the sample times both have;
-    where fmpy records an event twice at one time, its value after the event."""
+    """Master and fmpy values (flattened over ``outputs``) at the sample times both have:
+    fmpy's rows at events between samples are left out, and where it records an event twice
+    at a sample time, its value after the event is taken."""
     t_ref = np.asarray(reference["time"], dtype=float)
     k_ref = np.round(t_ref / step).astype(np.int64)
-    last = np.append(k_ref[1:] != k_ref[:-1], True)
+    on_grid = np.abs(t_ref - k_ref * step) <= 1e-9 * np.maximum(1.0, np.abs(t_ref))
+    last = on_grid & np.append(k_ref[1:] != k_ref[:-1], True)
     a, b = [], []
     for name in outputs:
         times, values = master[name]
@@ -187,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
                         "where the FMU has it, else model exchange")
     parser.add_argument("--max-steps", type=int, default=MAX_STEPS, help="skip an FMU whose "
                         "run would take more steps (default %(default)s)")
+    parser.add_argument("--solver-rtol", type=float, default=SOLVER_RTOL, help="model "
+                        "exchange: CVODE's relative tolerance, master and fmpy alike "
+                        "(default %(default)s)")
     parser.add_argument("--rtol", type=float, default=1e-6, help="agreement: relative part")
     parser.add_argument("--atol", type=float, default=1e-9, help="agreement: absolute part")
     args = parser.parse_args(argv)
@@ -199,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"check_reference_fmus: no *.fmu under {str(args.directory)!r}", file=sys.stderr)
         return 2
     rows = [compare_fmu(p, args.step, args.stop_time, args.interface, args.rtol, args.atol,
-                        args.max_steps) for p in fmus]
+                        args.max_steps, args.solver_rtol) for p in fmus]
     print(table(rows))
     return 1 if any(r.status == "differ" or "failed" in r.status for r in rows) else 0
 
