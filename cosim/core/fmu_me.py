@@ -104,9 +104,18 @@ class ModelExchangeUnit(FmuUnit):
         super().close()
 
     # --- stepping ----------------------------------------------------------------------
-    def advance(self, t: float, dt: float, u: np.ndarray) -> None:
-        """Integrates from t to t + dt [s] with ``u`` held (an input discontinuity at t first:
-        event iteration and solver restart); the outputs at t + dt are read after."""
+    def output(self, t: float, u: np.ndarray) -> np.ndarray:
+        """y(t): a feedthrough FMU takes an input discontinuity at t first (in event mode, so
+        discrete inputs are set where FMI allows it), then its outputs are read; another's
+        were read after its last step."""
+        if self.feedthrough:
+            self._hold(t, u)
+            self._get_outputs(t)
+        return self.y
+
+    def _hold(self, t: float, u: np.ndarray) -> None:
+        """The inputs ``u`` at t [s]: if they differ from the held ones, an input
+        discontinuity (event iteration with them set, solver restarted)."""
         if self._n_in:
             if u is not self.input_buffer:
                 self.input_buffer[:] = u
@@ -114,6 +123,11 @@ class ModelExchangeUnit(FmuUnit):
             if self._changed.any():
                 self._held[:] = self.input_buffer
                 self._event(t, inputs=True)
+
+    def advance(self, t: float, dt: float, u: np.ndarray) -> None:
+        """Integrates from t to t + dt [s] with ``u`` held (an input discontinuity at t first:
+        event iteration and solver restart); the outputs at t + dt are read after."""
+        self._hold(t, u)
         t_end, time = t + dt, t
         solver, set_time = self._solver, self._set_time
         while time < t_end and not isclose(time, t_end):
@@ -196,6 +210,10 @@ def fmu_unit(name: str, path: str | Path, parameters: dict[str, float] | None = 
     md = read_description(path, name)
     has = {"cs": md.coSimulation is not None, "me": md.modelExchange is not None}
     interface = schema.INTERFACE.check(interface)
+    if not any(has.values()):
+        raise ParamError("interface", f"{Path(path).name} (unit {name!r}) has neither a "
+                                      "co-simulation nor a model-exchange interface "
+                                      "(scheduled execution is not supported)")
     if interface is None:
         interface = "cs" if has["cs"] or not has["me"] else "me"
     elif not has[interface]:
