@@ -135,7 +135,7 @@ def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface:
         result = run(scenario, output=tmp / "run.mcap", layout=False)
     except Exception as exc:  # the master refusing the FMU: its own message, one line
         return "not supported: " + first_line(exc).replace(f"{scenario}: ", "")
-    if result.status != "completed":
+    if result.status not in ("completed", "terminated"):  # fmpy, too, stops at a termination
         return f"failed: {result.status}: {result.reason.splitlines()[0]}"
     frame = result.read()[UNIT]
     times = frame.index.to_numpy(dtype=float)

@@ -43,7 +43,7 @@ def run(args) -> int:
         if live is not None:
             live.close()
     _summary(result)
-    if result.status == "completed":
+    if result.status in ("completed", "terminated"):
         return 0
     return EXIT_SIGNAL + result.signal if result.signal else EXIT_FAILED
 

@@ -15,7 +15,8 @@ same trajectory as ``fmpy.simulate_fmu(fmi_type="ModelExchange")``:
   event mode at t (with the event iteration) and the solver restarts at t; otherwise the solver
   continues across communication points without a restart (as CVODE does in fmpy).
 
-terminateSimulation from the FMU ends the run with an FmuError naming the unit and the time.
+terminateSimulation from the FMU ends the run (cosim.core.unit.Terminated: status
+"terminated", the samples before kept).
 FMU state get/set is not used. A loop in C cannot step this unit (it has no doStep); the master
 runs the Python loop (cosim.core.native_loop.python_units).
 """
@@ -155,7 +156,7 @@ class ModelExchangeUnit(FmuUnit):
         except FMICallException:
             raise self._error(f"completedIntegratorStep at t = {time:.6g} s") from None
         if terminate:
-            raise self._terminated(time)
+            raise self.terminated(f"at t = {time:.6g} s")
         return enter_event_mode
 
     def _event(self, time: float, inputs: bool = False) -> None:
@@ -176,15 +177,11 @@ class ModelExchangeUnit(FmuUnit):
             while needed and not terminate:
                 needed, terminate, _, _, defined, next_time = self._discrete_update()
             if terminate:
-                raise self._terminated(time)
+                raise self.terminated(f"at t = {time:.6g} s")
             self._next_event = next_time if defined else inf
             self._fmu.enterContinuousTimeMode()
         except FMICallException:
             raise self._error(f"the event update at t = {time:.6g} s") from None
-
-    def _terminated(self, time: float) -> FmuError:
-        return FmuError(f"unit {self.name!r} ({self.path.name}): the FMU requested "
-                        f"termination (terminateSimulation) at t = {time:.6g} s")
 
     def describe(self) -> dict:
         return {**super().describe(), "interface": "me", "solver": self.solver,

@@ -33,8 +33,8 @@ from pathlib import Path
 import fmpy
 import numpy as np
 from fmpy import read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackAllocateMemoryTYPE, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Terminated)
 from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
@@ -43,7 +43,7 @@ from cosim.core import port_types
 from cosim.core.fmu_ports import (fmi_suffix, get_groups, groups, port_variables, set_groups,
                                   start_value)
 from cosim.core.native import NativeUnit
-from cosim.core.unit import Unit
+from cosim.core.unit import Terminated, Unit
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 _VERSIONS = ("2.0", "3.0")
@@ -383,8 +383,9 @@ class FmuUnit(Unit):
             self._dt, self._c_dt = dt, c_double(dt)
             self._prepare_calls()
         self._c_t.value = t
-        if self._do_step(*self._step_args) > 1:
-            raise self._error(f"doStep at t = {t:.6g} s")
+        status = self._do_step(*self._step_args)
+        if status > 1 or self._step_flags[1]:
+            raise self.step_error(t, status, bool(self._step_flags[1]))
         if not self.feedthrough:
             self._get_outputs(t)
 
@@ -419,6 +420,25 @@ class FmuUnit(Unit):
             return
         if self._get_call(*self._get_args) > 1:
             raise self._error("getting the outputs after initialization")
+
+    def step_error(self, t: float, status: int, terminate: bool) -> Exception:
+        """Why doStep from t [s] returned ``status`` above Warning or ``terminate``:
+        Terminated when the FMU asks to end the simulation (FMI 3 terminateSimulation; FMI 2
+        fmi2Discard with fmi2Terminated), otherwise the FmuError."""
+        if terminate or (status == 2 and self.fmi_version == "2.0" and self._fmi2_terminated()):
+            return self.terminated(f"in the communication step from t = {t:.6g} s")
+        return self._error(f"doStep at t = {t:.6g} s")
+
+    def _fmi2_terminated(self) -> bool:
+        try:
+            return self._fmu.getBooleanStatus(fmi2Terminated)
+        except FMICallException:
+            return False
+
+    def terminated(self, when: str) -> Terminated:
+        """The FMU's request to end the simulation ``when`` ("at t = 1 s")."""
+        return Terminated(f"unit {self.name!r} ({self.path.name}) ended the simulation "
+                          f"(terminateSimulation) {when}")
 
     def failed(self, what: str) -> FmuError:
         """The error of a per-step call ``what`` (e.g. "doStep at t = 0.5 s") that returned a

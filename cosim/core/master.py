@@ -39,7 +39,7 @@ from cosim.core import schema
 from cosim.core.native_library import LoopError, library
 from cosim.core.native_loop import python_units, run_compiled
 from cosim.core.system import System
-from cosim.core.unit import Unit
+from cosim.core.unit import Terminated, Unit
 from cosim.recording.channels import channel_specs, unrecordable
 from cosim.recording.output import Output
 from cosim.recording.sink import Sink, StepCounter, fan_out
@@ -52,7 +52,8 @@ _SIGNALS = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
 
 @dataclass
 class RunResult:
-    """What a run produced. ``status``: "completed", "error" or "interrupted"; ``steps``: the
+    """What a run produced. ``status``: "completed", "terminated" (a unit
+    ended it: cosim.core.unit.Terminated), "error" or "interrupted"; ``steps``: the
     samples recorded (t = 0 … (steps − 1)·step); ``signal``: the signal number that
     interrupted the run, if one did."""
 
@@ -186,6 +187,8 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
                                    pace)
             if made <= n_steps:
                 status = "interrupted"
+        except Terminated as exc:  # a unit asked to end the run: not an error
+            status, reason = "terminated", f"{exc}, before the stop time {stop_time} s"
         except BaseException as exc:  # a unit's exception, whatever its class, or a write error
             status, reason, error = "error", _describe_error(exc, system), exc
         if status == "interrupted":

@@ -52,7 +52,8 @@ class Loop(ctypes.Structure):
                 ("bus", c_void_p), ("n_bus", c_size_t), ("rows", c_void_p),
                 ("room", c_longlong), ("flush", c_void_p), ("pace_period", c_double),
                 ("pace_t0", c_double), ("rows_written", c_longlong), ("event", c_int),
-                ("unit", c_int), ("call", c_int), ("call_k", c_longlong), ("signal", c_int)]
+                ("unit", c_int), ("call", c_int), ("call_k", c_longlong), ("signal", c_int),
+                ("status", c_int), ("terminate", c_int)]
 
 
 @functools.cache

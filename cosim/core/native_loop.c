@@ -82,6 +82,8 @@ typedef struct {
     int event, unit, call;
     long long call_k;                /* the step whose time the failed call's message names */
     int signal;
+    int status;                      /* the failed call's status */
+    int terminate;                   /* doStep asked to end the simulation (FMI 3 flag) */
 } Loop;
 
 static volatile sig_atomic_t received;
@@ -138,12 +140,14 @@ static int get_outputs(const LoopUnit *u) {
     return ((fmi3GetFloat64TYPE *)u->get)(u->instance, u->out_vr, u->n_out, u->out, u->n_out);
 }
 
-static int do_step(const LoopUnit *u, double t, double h) {
+/* doStep's status; *terminate: FMI 3's terminateSimulation (FMI 2 says it by fmi2Discard). */
+static int do_step(const LoopUnit *u, double t, double h, fmi3Boolean *terminate) {
+    *terminate = fmi3False;
     if (u->fmi == 2) return ((fmi2DoStepTYPE *)u->step)(u->instance, t, h, fmi2True);
     {
-        fmi3Boolean event, terminate, early;
+        fmi3Boolean event, early;
         fmi3Float64 last;
-        return ((fmi3DoStepTYPE *)u->step)(u->instance, t, h, fmi3True, &event, &terminate,
+        return ((fmi3DoStepTYPE *)u->step)(u->instance, t, h, fmi3True, &event, terminate,
                                            &early, &last);
     }
 }
@@ -177,12 +181,18 @@ static void pace(Loop *L, long long k) {
     }
 }
 
-static int failed(Loop *L, int unit, int call, long long k) {
+static int failed_with(Loop *L, int unit, int call, long long k, int status, int terminate) {
     L->event = EVENT_FAILED;
     L->unit = unit;
     L->call = call;
     L->call_k = k;
+    L->status = status;
+    L->terminate = terminate;
     return EVENT_FAILED;
+}
+
+static int failed(Loop *L, int unit, int call, long long k) {
+    return failed_with(L, unit, call, k, fmi2Error, 0);
 }
 
 /* Feedthrough units of a Jacobi step: inputs set and outputs got at step k's time. */
@@ -251,7 +261,12 @@ int fcs_loop_run(Loop *L, LoopUnit *units, int n) {
             if (k % u->period) continue;
             if (!u->feedthrough && u->n_in && set_inputs(u) > fmi2Warning)
                 return failed(L, i, CALL_SET, k);
-            if (do_step(u, t, h) > fmi2Warning) return failed(L, i, CALL_STEP, k);
+            {
+                fmi3Boolean terminate;
+                const int status = do_step(u, t, h, &terminate);
+                if (status > fmi2Warning || terminate)
+                    return failed_with(L, i, CALL_STEP, k, status, terminate);
+            }
             if (!u->feedthrough && get_outputs(u) > fmi2Warning)
                 return failed(L, i, CALL_GET, k);
             if (u->clock != CLOCK_NONE) u->samples += h == u->ts ? 1 : llround(h / u->ts);

@@ -96,6 +96,8 @@ def run_compiled(system: System, sink: Sink, n_steps: int, dt: float, stop: list
                 return loop.k
             if event == nl.EVENT_FAILED:
                 unit = plan.order[loop.unit]
+                if loop.call == nl.CALL_STEP:
+                    raise unit.step_error(loop.call_k * dt, loop.status, bool(loop.terminate))
                 raise unit.failed(f"{_CALLS[loop.call]} at t = {loop.call_k * dt:.6g} s")
             if event == nl.EVENT_CLOCK:
                 plan.move(loop.unit, loop.k * dt)

@@ -25,6 +25,11 @@ import numpy as np
 from cosim.core.port_types import FLOAT64, PortType
 
 
+class Terminated(Exception):
+    """A unit asks to end the run at the step it was advancing (an FMU's terminateSimulation):
+    the run ends with status "terminated", every sample before kept; not an error."""
+
+
 class Unit:
     """Base class of the co-simulation blocks.
 

@@ -18,7 +18,7 @@ import numpy as np
 class Sink(Protocol):
     """``append(bus)``: step k's bus row (n_bus,) float64 (the sink copies what it keeps);
     ``steps``: the steps the sink holds; ``close(status, reason, metadata)``: the run ended
-    ("completed", "error" or "interrupted", why, and {key: text} facts such as the last
+    ("completed", "terminated", "error" or "interrupted", why, and {key: text} facts such as the last
     step), called once."""
 
     steps: int

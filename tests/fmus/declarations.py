@@ -90,12 +90,16 @@ BOUNCING_BALL = TestModel(
         _real("e", "parameter", "fixed", 0.7, "coefficient of restitution, 1"),
         _real("v_min", "parameter", "fixed", 0.1, "below this bounce speed the ball rests, m/s"),
         _real("impact_indicator", "local", description="event indicator: h (1 at rest), m"),
+        Variable("stop_at_rest", "Boolean", "parameter", "fixed", False,
+                 "end the simulation (terminateSimulation) when the ball comes to rest"),
     ),
     event_indicators=("impact_indicator",))
 
 STAIR = TestModel(
     "stair", "A counter of whole seconds, incremented by a time event every 1 s.",
-    (Variable("counter", "Int32", "output", "discrete", 0, "floor(time / 1 s)"),),
+    (Variable("counter", "Int32", "output", "discrete", 0, "floor(time / 1 s)"),
+     Variable("last", "Int32", "parameter", "fixed", 0,
+              "the count at which the model ends the simulation (0: never)")),
     stop_time=10.0, step=0.1)
 
 #: typed_feedthrough's start values of the inputs, one per type.

@@ -98,6 +98,7 @@ static void reset(Instance *m) {
     set_start_values(m->v);
     m->time = 0;
     m->state = S_INSTANTIATED;
+    m->terminate = false;
 }
 
 /* Bring calculated variables up to date with time, states and inputs. */
@@ -220,7 +221,8 @@ static bool euler_step(Instance *m, double t_end) {
 }
 
 /* Co-simulation: advance from t (s, must be where the FMU is) by h (s) with forward Euler
- * steps of at most FIXED_SOLVER_STEP, stopping at time events and located state events. */
+ * steps of at most FIXED_SOLVER_STEP, stopping at time events and located state events.
+ * STATUS_DISCARD (the FMU stays at its time) when an event asks to end the simulation. */
 static int do_step(Instance *m, const char *function, double t, double h) {
     double t_end = t + h, t_next;
     if (fabs(t - m->time) > 1e-9 * (1.0 + fabs(t)))
@@ -231,12 +233,16 @@ static int do_step(Instance *m, const char *function, double t, double h) {
     for (;;) {
         if (time_reached(m, model_next_event_time(m))) {
             event_update(m);
+            if (m->terminate) return STATUS_DISCARD;
             if (time_reached(m, model_next_event_time(m)))
                 return fail(m, function, "the time event at %.17g did not advance", m->time);
         }
         if (m->time >= t_end) break;
         t_next = fmin(fmin(t_end, m->time + FIXED_SOLVER_STEP), model_next_event_time(m));
-        if (euler_step(m, t_next)) event_update(m);
+        if (euler_step(m, t_next)) {
+            event_update(m);
+            if (m->terminate) return STATUS_DISCARD;
+        }
     }
     m->time = t_end;
     refresh(m);

@@ -316,7 +316,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
     *valuesOfContinuousStatesChanged = event_update(instance);
     next = model_next_event_time(instance);
     *discreteStatesNeedUpdate = false;
-    *terminateSimulation = false;
+    *terminateSimulation = ((Instance *)instance)->terminate;
     *nominalsOfContinuousStatesChanged = false;
     *nextEventTimeDefined = isfinite(next);
     *nextEventTime = isfinite(next) ? next : 0.0;
@@ -402,8 +402,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     status = (fmi3Status)do_step(instance, "fmi3DoStep", currentCommunicationPoint,
                                  communicationStepSize);
     *eventHandlingNeeded = false;
-    *terminateSimulation = false;
+    *terminateSimulation = ((Instance *)instance)->terminate;
     *earlyReturn = false;
     *lastSuccessfulTime = ((Instance *)instance)->time;
-    return status;
+    return *terminateSimulation && status == fmi3Discard ? fmi3OK : status;
 }

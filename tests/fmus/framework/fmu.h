@@ -54,6 +54,7 @@ typedef struct {
     void *environment;
     const void *callbacks;  /* FMI 2: the importer's fmi2CallbackFunctions */
     bool logging;
+    bool terminate;         /* the model asks to end the simulation (set by model_event) */
 } Instance;
 
 /* --- implemented by each model file ------------------------------------------------------ */

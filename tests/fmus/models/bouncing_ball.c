@@ -1,6 +1,7 @@
 /* A ball falling under gravity g (m/s^2) from height h (m), bouncing with restitution e:
  * h' = v, v' = -g; state event h <= 0 while falling: v := -e v. Once a bounce leaves it slower
- * than v_min (m/s) the ball rests (h = v = 0, no more events). */
+ * than v_min (m/s) the ball rests (h = v = 0, no more events); with stop_at_rest the model
+ * then asks to end the simulation. */
 #include <float.h>
 
 #define F64(name) (m->v[VR_##name].f64)
@@ -18,6 +19,7 @@ static bool model_event(Instance *m) {
     F64(h) = DBL_MIN; /* just above the ground: the indicator leaves zero upwards */
     F64(v) = -F64(e) * F64(v);
     if (F64(v) < F64(v_min)) F64(h) = F64(v) = 0.0;
+    m->terminate = m->v[VR_stop_at_rest].b && resting(m);
     return true;
 }
 
