@@ -103,7 +103,7 @@ def _from_model_description(md) -> dict[str, _Declared]:
     runtime = {r.name: r for r in RUNTIME_PARAMETERS} if ours else {}
     out = {}
     for v in md.modelVariables:
-        if v.causality != "parameter" or v.type in _NOT_NUMBERS:
+        if v.causality != "parameter" or v.type in _NOT_NUMBERS or v.dimensions:
             continue  # a Boolean's value is checked by its type (cosim.core.port_types)
         lo, hi = _bound(v, "min"), _bound(v, "max")
         rng = (runtime[v.name].range if v.name in runtime else

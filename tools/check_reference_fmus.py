@@ -137,7 +137,10 @@ def _master_run(path: Path, tmp: Path, step: float, stop_time: float, interface:
         return "not supported: " + first_line(exc).replace(f"{scenario}: ", "")
     if result.status not in ("completed", "terminated"):  # fmpy, too, stops at a termination
         return f"failed: {result.status}: {result.reason.splitlines()[0]}"
-    frame = result.read()[UNIT]
+    frames = result.read()
+    if UNIT not in frames:  # no output is a port (the run's warnings say why)
+        return "nothing to compare: " + "; ".join(result.warnings or ("no outputs",))
+    frame = frames[UNIT]
     times = frame.index.to_numpy(dtype=float)
     return {c: (times, frame[c].to_numpy(dtype=float)) for c in frame.columns}
 

@@ -32,10 +32,11 @@ _FMI3 = {"float32": ("Float32", ctypes.c_float), "float64": ("Float64", ctypes.c
 
 def port_variables(md, unit: str):
     """(inputs, outputs, {name: FMI type} of the inputs/outputs that are no ports, warnings)
-    of fmpy model description ``md``: Binary/Clock/String variables are left out, with one
-    warning naming them."""
-    left_out = {v.name: v.type for v in md.modelVariables
-                if v.causality in ("input", "output") and v.type in NOT_PORTS}
+    of fmpy model description ``md``: Binary/Clock/String variables and FMI 3 arrays are left
+    out, with one warning naming them."""
+    left_out = {v.name: f"{v.type} array" if v.dimensions else v.type
+                for v in md.modelVariables if v.causality in ("input", "output")
+                and (v.type in NOT_PORTS or v.dimensions)}
     warnings = [f"unit {unit!r}: variables {list(left_out)} are "
                 f"{'/'.join(sorted(set(left_out.values())))}: not supported as ports, "
                 "left out"] if left_out else []
@@ -46,10 +47,12 @@ def port_variables(md, unit: str):
 
 def start_value(variable):
     """fmpy ``variable``'s start value as a Python number or bool (0 without one)."""
-    text = variable.start
-    if text is None:
-        return 0
-    if variable.type == "Boolean":
+    return 0 if variable.start is None else parse_value(variable.start, variable.type)
+
+
+def parse_value(text, fmi_type: str):
+    """A start value's ``text`` of FMI type ``fmi_type`` as a Python number or bool."""
+    if fmi_type == "Boolean":
         return text in (True, "true", "1", 1)
     try:
         return int(text)

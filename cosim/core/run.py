@@ -49,15 +49,20 @@ def _git_revision() -> str:
 
 
 def plant_parameters(unit) -> dict[str, float] | None:
-    """Every parameter of an FMU unit with the value the run uses (start value, overridden by
-    the unit's parameters); None for other units."""
+    """Every numeric or Boolean parameter of an FMU unit with the value the run uses (start
+    value, overridden by the unit's parameters; an FMI 3 array as a list); None for other
+    units."""
+    from cosim.core.fmu_ports import parse_value, start_value
+    from cosim.core.port_types import NOT_PORTS
     md = getattr(unit, "md", None)
     if md is None:
         return None
-    values = {v.name: float(v.start) for v in md.modelVariables
-              if v.causality == "parameter" and v.type in ("Real", "Float64", "Float32")
-              and v.start is not None}
-    values.update({k: float(v) for k, v in getattr(unit, "parameters", {}).items()})
+    values = {v.name: ([parse_value(x, v.type) for x in v.start.split()]
+                       if v.dimensions else start_value(v))
+              for v in md.modelVariables if v.causality == "parameter"
+              and v.type not in NOT_PORTS and v.start is not None}
+    values.update({k: v if isinstance(v, (bool, int)) else float(v)
+                   for k, v in getattr(unit, "parameters", {}).items()})
     return values
 
 
