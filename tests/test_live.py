@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from cosim.core.master import _Pacer
+from cosim.core.run_control import Pacer
 from cosim.recording.reader import read_arrays, read_metadata
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,13 +181,13 @@ def test_pacer_waits_for_each_step_s_wall_time():
         sleeps.append(seconds)
         now[0] += seconds
 
-    pacer = _Pacer(0.002, 0.5, clock=lambda: now[0], sleep=sleep)  # a step every 4 ms
+    pacer = Pacer(0.002, 0.5, clock=lambda: now[0], sleep=sleep)  # a step every 4 ms
     for k in range(1, 6):
         pacer.wait(k)
         assert now[0] == pytest.approx(100.0 + k * 0.004, abs=1e-12)
         now[0] += 0.0004
     assert sleeps == pytest.approx([0.004] + [0.0036] * 4, abs=1e-12)
-    fast = _Pacer(0.002, 7.0, clock=lambda: now[0], sleep=sleep)  # 0.29 ms a step, no work
+    fast = Pacer(0.002, 7.0, clock=lambda: now[0], sleep=sleep)  # 0.29 ms a step, no work
     sleeps.clear()
     start = now[0]
     for k in range(1, 7):

@@ -26,9 +26,7 @@ from __future__ import annotations
 
 import json
 import logging
-import signal
 import sys
-import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +36,7 @@ import numpy as np
 from cosim.core import schema
 from cosim.core.native_library import LoopError, library
 from cosim.core.native_loop import python_units, run_compiled
+from cosim.core.run_control import SIGNALS, Pacer, Signals
 from cosim.core.system import System
 from cosim.core.unit import Terminated, Unit
 from cosim.recording.channels import channel_specs, unrecordable
@@ -47,9 +46,6 @@ from cosim.recording.writer import Recorder, WriteError
 from fmu_src.conventions import DEFAULT_STEP
 
 _log = logging.getLogger(__name__)
-_SIGNALS = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
-
-
 @dataclass
 class RunResult:
     """What a run produced. ``status``: "completed", "terminated" (a unit
@@ -149,7 +145,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
     except BaseException:
         _close_units(system)
         raise
-    with _Signals() as signals:
+    with Signals() as signals:
         try:
             if target is not None:
                 target.claim()
@@ -180,7 +176,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
                     if bar is not None:
                         bar.close()
             else:
-                pace = _Pacer(step, realtime).wait if realtime is not None else None
+                pace = Pacer(step, realtime).wait if realtime is not None else None
                 python_loop = (_jacobi_loop if master == "jacobi" else _multirate_loop
                                if held else _loop)
                 made = python_loop(system, sink, n_steps, step, progress, signals.received,
@@ -192,7 +188,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
         except BaseException as exc:  # a unit's exception, whatever its class, or a write error
             status, reason, error = "error", _describe_error(exc, system), exc
         if status == "interrupted":
-            status, reason = "interrupted", f"interrupted by {_SIGNALS[signals.received[0]]}"
+            status, reason = "interrupted", f"interrupted by {SIGNALS[signals.received[0]]}"
         wall = _time.perf_counter() - started
         try:
             sink.close(status, reason, {"wall_time_s": f"{wall:.3f}", "loop": path,
@@ -283,52 +279,6 @@ def _describe_error(exc: BaseException, system: System) -> str:
     if where is None or str(exc).startswith(f"unit {where.name!r}"):
         return text  # the message already names its unit
     return f"unit {where.name!r} ({type(where).__name__}): {text}"
-
-
-class _Signals:
-    """While active (in the main thread), SIGINT and SIGTERM only store their number in
-    ``received[0]``; the previous handlers come back at exit."""
-
-    def __init__(self):
-        self.received = [0]
-        self._previous = {}
-
-    @property
-    def installed(self) -> bool:
-        """The handlers are installed (the main thread runs)."""
-        return bool(self._previous)
-
-    def _handler(self, signum, frame):
-        if not self.received[0]:
-            self.received[0] = signum
-
-    def __enter__(self) -> _Signals:
-        if threading.current_thread() is threading.main_thread():
-            for signum in _SIGNALS:
-                self._previous[signum] = signal.signal(signum, self._handler)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
-
-
-class _Pacer:
-    """The master's wall clock for ``realtime``: the first call of :meth:`wait` (right after
-    step 0) fixes step 0's wall time t0; ``wait(k)`` returns no earlier than t0 + k·dt/factor.
-    ``clock`` and ``sleep`` are time's."""
-
-    def __init__(self, dt: float, factor: float, clock=_time.perf_counter, sleep=_time.sleep):
-        self.period, self.clock, self.sleep = dt / factor, clock, sleep
-        self.t0: float | None = None
-
-    def wait(self, k: int) -> None:
-        now = self.clock()
-        if self.t0 is None:
-            self.t0 = now
-        ahead = self.t0 + k * self.period - now
-        if ahead > 1e-3:
-            self.sleep(ahead)
 
 
 def _loop(system: System, sink: Sink, n_steps: int, dt: float, progress: bool,
