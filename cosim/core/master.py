@@ -25,9 +25,8 @@ the loop reads after each step, so a signal can never cut a step or the file's b
 from __future__ import annotations
 
 import json
-import signal
+import logging
 import sys
-import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,20 +36,20 @@ import numpy as np
 from cosim.core import schema
 from cosim.core.native_library import LoopError, library
 from cosim.core.native_loop import python_units, run_compiled
+from cosim.core.run_control import SIGNALS, Pacer, Signals
 from cosim.core.system import System
-from cosim.core.unit import Unit
-from cosim.recording.channels import channel_specs
+from cosim.core.unit import Terminated, Unit
+from cosim.recording.channels import channel_specs, unrecordable
 from cosim.recording.output import Output
 from cosim.recording.sink import Sink, StepCounter, fan_out
 from cosim.recording.writer import Recorder, WriteError
 from fmu_src.conventions import DEFAULT_STEP
 
-_SIGNALS = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}
-
-
+_log = logging.getLogger(__name__)
 @dataclass
 class RunResult:
-    """What a run produced. ``status``: "completed", "error" or "interrupted"; ``steps``: the
+    """What a run produced. ``status``: "completed", "terminated" (a unit
+    ended it: cosim.core.unit.Terminated), "error" or "interrupted"; ``steps``: the
     samples recorded (t = 0 … (steps − 1)·step); ``signal``: the signal number that
     interrupted the run, if one did."""
 
@@ -65,6 +64,8 @@ class RunResult:
     signal: int | None = None
     loop: str = "Python"
     loop_reason: str = ""
+    #: warnings of the run (a unit with nothing recordable, FMU variables that are no ports)
+    warnings: tuple[str, ...] = ()
 
     def read(self):
         """{unit: pandas DataFrame indexed by time [s]} of the recorded file."""
@@ -132,6 +133,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
                                               f"unit {held[0]!r} has period > 1")
         n_steps = schema.step_count(stop_time, step)
         specs = channel_specs(system, record)
+        warnings = _warnings(system, record)
         scene_rate = schema.SCENE_RATE.check(scene_rate)
         scene = None
         if scene_rate and (output is not None or live is not None):
@@ -143,7 +145,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
     except BaseException:
         _close_units(system)
         raise
-    with _Signals() as signals:
+    with Signals() as signals:
         try:
             if target is not None:
                 target.claim()
@@ -174,21 +176,25 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
                     if bar is not None:
                         bar.close()
             else:
-                pace = _Pacer(step, realtime).wait if realtime is not None else None
+                pace = Pacer(step, realtime).wait if realtime is not None else None
                 python_loop = (_jacobi_loop if master == "jacobi" else _multirate_loop
                                if held else _loop)
                 made = python_loop(system, sink, n_steps, step, progress, signals.received,
                                    pace)
             if made <= n_steps:
                 status = "interrupted"
+        except Terminated as exc:  # a unit asked to end the run: not an error
+            status, reason = "terminated", f"{exc}, before the stop time {stop_time} s"
         except BaseException as exc:  # a unit's exception, whatever its class, or a write error
             status, reason, error = "error", _describe_error(exc, system), exc
         if status == "interrupted":
-            status, reason = "interrupted", f"interrupted by {_SIGNALS[signals.received[0]]}"
+            status, reason = "interrupted", f"interrupted by {SIGNALS[signals.received[0]]}"
         wall = _time.perf_counter() - started
         try:
             sink.close(status, reason, {"wall_time_s": f"{wall:.3f}", "loop": path,
-                                        "loop_reason": path_reason, **_advisories(system)})
+                                        "loop_reason": path_reason, **_advisories(system),
+                                        **({"warnings": json.dumps(warnings)} if warnings
+                                           else {})})
         except BaseException as exc:  # the file writer failed at its end
             if exc is not error:
                 status, reason, error = "error", _describe_error(exc, system), exc
@@ -207,7 +213,7 @@ def run_system(system: System, stop_time: float, output: str | Path | Output | N
         interrupted_by = signals.received[0] if status == "interrupted" else None
     where = None if target is None else target.path if recorder.finalized else target.partial
     return RunResult(where, status, reason, steps, stop_time, step, wall, error, interrupted_by,
-                     path, path_reason)
+                     path, path_reason, tuple(warnings))
 
 
 def _loop_path(system: System, loop: str) -> tuple[str, str]:
@@ -217,12 +223,22 @@ def _loop_path(system: System, loop: str) -> tuple[str, str]:
         return "Python", 'loop = "python"'
     others = python_units(system)
     if others:
-        return "Python", "Python units: " + ", ".join(others)
+        return "Python", "units the loop in C cannot step: " + ", ".join(others)
     try:
         library()
     except LoopError as exc:
         return "Python", str(exc)
     return "C", "every unit is compiled"
+
+
+def _warnings(system: System, record: list[str] | None) -> list[str]:
+    """The run's warnings, logged (logger ``cosim.core.master``): FMU variables that are no
+    ports (``FmuUnit.warnings``), units with nothing recordable."""
+    found = [w for u in system.units for w in getattr(u, "warnings", ())]
+    found += unrecordable(system, record)
+    for text in found:
+        _log.warning(text)
+    return found
 
 
 def _advisories(system: System) -> dict[str, str]:
@@ -263,52 +279,6 @@ def _describe_error(exc: BaseException, system: System) -> str:
     if where is None or str(exc).startswith(f"unit {where.name!r}"):
         return text  # the message already names its unit
     return f"unit {where.name!r} ({type(where).__name__}): {text}"
-
-
-class _Signals:
-    """While active (in the main thread), SIGINT and SIGTERM only store their number in
-    ``received[0]``; the previous handlers come back at exit."""
-
-    def __init__(self):
-        self.received = [0]
-        self._previous = {}
-
-    @property
-    def installed(self) -> bool:
-        """The handlers are installed (the main thread runs)."""
-        return bool(self._previous)
-
-    def _handler(self, signum, frame):
-        if not self.received[0]:
-            self.received[0] = signum
-
-    def __enter__(self) -> _Signals:
-        if threading.current_thread() is threading.main_thread():
-            for signum in _SIGNALS:
-                self._previous[signum] = signal.signal(signum, self._handler)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
-
-
-class _Pacer:
-    """The master's wall clock for ``realtime``: the first call of :meth:`wait` (right after
-    step 0) fixes step 0's wall time t0; ``wait(k)`` returns no earlier than t0 + k·dt/factor.
-    ``clock`` and ``sleep`` are time's."""
-
-    def __init__(self, dt: float, factor: float, clock=_time.perf_counter, sleep=_time.sleep):
-        self.period, self.clock, self.sleep = dt / factor, clock, sleep
-        self.t0: float | None = None
-
-    def wait(self, k: int) -> None:
-        now = self.clock()
-        if self.t0 is None:
-            self.t0 = now
-        ahead = self.t0 + k * self.period - now
-        if ahead > 1e-3:
-            self.sleep(ahead)
 
 
 def _loop(system: System, sink: Sink, n_steps: int, dt: float, progress: bool,

@@ -31,10 +31,19 @@ _CALLS = {nl.CALL_SET: "setting the inputs", nl.CALL_STEP: "doStep",
           nl.CALL_GET: "getting the outputs"}
 
 
-def python_units(system: System) -> list[str]:
-    """The units a loop in C cannot step, as "name (Type)": those that are not compiled, or
-    whose class changes the output or advance of the compiled unit it derives from."""
+def uncompiled_units(system: System) -> list[str]:
+    """The units that are no FMU instances, as "name (Type)": those that are not compiled,
+    or whose class changes the output or advance of the compiled unit it derives from."""
     return [f"{u.name} ({type(u).__name__})" for u in system.units if not _compiled(type(u))]
+
+
+def python_units(system: System) -> list[str]:
+    """The units a loop in C cannot step: :func:`uncompiled_units`, then, as "name (Type:
+    reason)", the compiled units that say why they cannot (``python_loop_reason``: an FMU
+    with ports other than float64)."""
+    return uncompiled_units(system) + [
+        f"{u.name} ({type(u).__name__}: {u.python_loop_reason})" for u in system.units
+        if _compiled(type(u)) and getattr(u, "python_loop_reason", None)]
 
 
 def _compiled(cls) -> bool:
@@ -87,6 +96,8 @@ def run_compiled(system: System, sink: Sink, n_steps: int, dt: float, stop: list
                 return loop.k
             if event == nl.EVENT_FAILED:
                 unit = plan.order[loop.unit]
+                if loop.call == nl.CALL_STEP:
+                    raise unit.step_error(loop.call_k * dt, loop.status, bool(loop.terminate))
                 raise unit.failed(f"{_CALLS[loop.call]} at t = {loop.call_k * dt:.6g} s")
             if event == nl.EVENT_CLOCK:
                 plan.move(loop.unit, loop.k * dt)

@@ -159,12 +159,16 @@ def _unit_spec(path: Path, name: str, spec) -> dict:
         raise ScenarioError(path, key, "expected exactly one of 'plant' (a plant id or module "
                                        "path), 'fmu' (an FMU file) or 'type' (a Python unit), "
                                        f"got {kinds or 'none'}")
-    for other in schema.PLANT_ONLY:
-        if other in spec and kinds[0] != "plant":
-            raise ScenarioError(path, f"{key}.{other}", f"applies to 'plant' units only, not "
-                                                       f"to {kinds[0]!r} units")
+    for only, allowed in ((schema.PLANT_ONLY, ("plant",)), (schema.FMU_KEYS, ("plant", "fmu"))):
+        for other in only:
+            if other in spec and kinds[0] not in allowed:
+                raise ScenarioError(path, f"{key}.{other}", f"applies to "
+                                    f"{' and '.join(map(repr, allowed))} units only, not to "
+                                    f"{kinds[0]!r} units")
     if kinds[0] != "type":
         for pname, value in checked["parameters"].items():
+            if isinstance(value, bool):
+                continue  # a Boolean parameter's value: checked against the FMU's types
             try:
                 schema.FMU_PARAMETER.check(value)
             except ParamError as exc:
@@ -184,7 +188,7 @@ def _connection(path: Path, i: int, item) -> Connection:
         return Connection(source.strip(), target.strip())
     if isinstance(item, dict):
         c = _checked(path, key, schema.CONNECTION_KEYS, item, "a connection")
-        return Connection(c["from"], c["to"], c["gain"], c["offset"])
+        return Connection(c["from"], c["to"], c["gain"], c["offset"], c["convert"])
     raise ScenarioError(path, key, f"expected a string 'unit.port -> unit.port' or a table "
                                    f"with 'from' and 'to', got {item!r}")
 
@@ -197,9 +201,10 @@ def _make_unit(path: Path, name: str, spec: dict, run_seed: int | None) -> Unit:
     else:
         fmu = plant_fmu_file(path, key, spec) if "plant" in spec else _fmu_file(path, key, spec)
         _check_fmu_parameters(path, key, fmu, params)
-        from cosim.core.fmu_unit import FmuUnit
         try:
-            unit = FmuUnit(name, fmu, params)
+            unit = fmu_unit_of(name, fmu, params, spec)
+        except ParamError as exc:  # the interface or a solver key
+            raise ScenarioError(path, f"{key}.{exc.name}", exc.reason) from None
         except (KeyError, ValueError) as exc:
             raise ScenarioError(path, key, _message(exc)) from None
     if "period" in spec:
@@ -226,6 +231,14 @@ def _python_unit(path: Path, key: str, type_name: str, name: str, params: dict,
     except Exception as exc:  # a bug in the unit's constructor: name the unit and its type
         raise ScenarioError(path, key, f"constructing unit type {type_name!r} failed: "
                                        f"{type(exc).__name__}: {exc}") from None
+
+
+def fmu_unit_of(name: str, fmu: Path | str, parameters: dict, spec: dict):
+    """The FMU unit of the checked unit ``spec`` (its ``interface`` and solver keys) on the
+    FMU file ``fmu`` (cosim.core.fmu_me.fmu_unit); the scenario and sweeps build them here."""
+    from cosim.core.fmu_me import fmu_unit
+    solver = {p.name: spec[p.name] for p in schema.SOLVER_KEYS if p.name in spec}
+    return fmu_unit(name, fmu, parameters, spec.get("interface"), **solver)
 
 
 def plant_fmu_file(path: Path, key: str, spec: dict) -> Path:
@@ -266,12 +279,18 @@ def _check_fmu_parameters(path: Path, key: str, fmu: Path, params: dict) -> None
         md = read_model_description(str(fmu))
     except Exception as exc:  # fmpy raises plain Exception for a bad archive or XML
         raise ScenarioError(path, key, f"cannot read FMU {str(fmu)!r}: {exc}") from None
-    valid = [v.name for v in md.modelVariables if v.causality == "parameter"]
-    for pname in params:
-        if pname not in valid:
+    from cosim.core import port_types
+    declared = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
+    for pname, value in params.items():
+        if pname not in declared:
             raise ScenarioError(path, f"{key}.parameters.{pname}",
                                 f"FMU {fmu.name} has no parameter {pname!r}; "
-                                f"expected one of {valid}")
+                                f"expected one of {list(declared)}")
+        try:
+            port_types.check_value(value, port_types.fmi_type(declared[pname], md.fmiVersion,
+                                                              key), "value")
+        except ValueError as exc:
+            raise ScenarioError(path, f"{key}.parameters.{pname}", str(exc)) from None
     from fmu_src.parameter_check import ParameterRangeError, check_parameters
     try:
         check_parameters(params, md)
