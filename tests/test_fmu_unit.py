@@ -55,6 +55,39 @@ def test_reset_reuses_the_extracted_fmu_and_starts_over(plant_fmus, private_tmp,
     assert not any(private_tmp.iterdir())
 
 
+def test_units_of_one_fmu_file_share_one_extraction_until_the_last_closes(
+        flexible_joint_fmu, private_tmp, tmp_path):
+    """N units of one FMU file load one copy of its library (instances side by side, each its
+    own state); an FMU that can be instantiated only once per process gets a copy per unit."""
+    reference = _simulate(FmuUnit("alone", flexible_joint_fmu, {"K": 20.0}))
+    units = [FmuUnit(f"plant{i}", flexible_joint_fmu, {"K": 20.0 + i}) for i in range(3)]
+    for u in units:
+        u.reset(0.0, DT)
+    assert len(list(private_tmp.iterdir())) == 1
+    np.testing.assert_array_equal(_simulate(units[0]), reference)  # others instantiated
+    units[0].close()
+    units[1].close()
+    assert len(list(private_tmp.iterdir())) == 1  # plant2 still loads from it
+    units[2].close()
+    assert not any(private_tmp.iterdir())
+    once = tmp_path / "once.fmu"
+    with zipfile.ZipFile(flexible_joint_fmu) as src, zipfile.ZipFile(once, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                assert b'canBeInstantiatedOnlyOncePerProcess="false"' in data
+                data = data.replace(b'canBeInstantiatedOnlyOncePerProcess="false"',
+                                    b'canBeInstantiatedOnlyOncePerProcess="true"')
+            dst.writestr(item, data)
+    apart = [FmuUnit(f"once{i}", once) for i in range(2)]
+    for u in apart:
+        u.reset(0.0, DT)
+    assert len(list(private_tmp.iterdir())) == 2
+    for u in apart:
+        u.close()
+    assert not any(private_tmp.iterdir())
+
+
 def test_failed_initialization_removes_the_folder(flexible_joint_fmu, private_tmp):
     unit = FmuUnit("plant", flexible_joint_fmu, {"K": float("nan")})
     with pytest.raises(FmuError, match="unit 'plant'"):

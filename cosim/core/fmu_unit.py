@@ -23,8 +23,6 @@ from ctypes import c_double
 import hashlib
 import itertools
 import os
-import shutil
-import tempfile
 import weakref
 import zipfile
 from collections import deque
@@ -39,7 +37,7 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 
-from cosim.core import port_types
+from cosim.core import fmu_extraction as extraction, port_types
 from cosim.core.fmu_ports import (fmi_suffix, get_groups, groups, port_variables, set_groups,
                                   start_value)
 from cosim.core.native import NativeUnit
@@ -86,20 +84,6 @@ def read_description(path: str | Path, unit: str | None = None):
     except Exception as exc:  # fmpy raises plain Exception, lxml its own, zipfile BadZipFile
         raise FmuFileError(f"{prefix}{path}: cannot read its modelDescription.xml: "
                            f"{exc}") from None
-
-
-def _extract(path: Path, unit: str) -> str:
-    """Extracts FMU ``path`` into a new temporary folder (removed again if that fails)."""
-    folder = tempfile.mkdtemp(prefix="flexcosim-fmu-")
-    try:
-        with zipfile.ZipFile(path) as archive:
-            archive.extractall(folder)
-    except BaseException as exc:
-        shutil.rmtree(folder, ignore_errors=True)
-        if isinstance(exc, Exception):
-            raise FmuError(f"unit {unit!r}: cannot extract {path}: {exc}") from None
-        raise
-    return folder
 
 
 class FmuUnit(Unit):
@@ -233,8 +217,12 @@ class FmuUnit(Unit):
 
     def _instantiate(self) -> None:
         if self._unzipdir is None:
-            self._unzipdir = _extract(self.path, self.name)
-            self._remove_folder = weakref.finalize(self, shutil.rmtree, self._unzipdir, True)
+            try:
+                self._unzipdir, release = extraction.checkout(
+                    self.path, shared=not self.interface.canBeInstantiatedOnlyOncePerProcess)
+            except extraction.ExtractionError as exc:
+                raise FmuError(f"unit {self.name!r}: {exc}") from None
+            self._remove_folder = weakref.finalize(self, release)
         fmi3 = self.fmi_version == "3.0"
         cwd = os.getcwd()
         try:  # fmpy changes into the library's folder to load it and stays there if that fails
