@@ -19,7 +19,8 @@ RNG = np.random.default_rng(4)
 
 def _get(unit, name):
     """A local variable (a state) of the unit's FMU (FMI 2)."""
-    return unit._fmu.getReal([unit._reals[name].valueReference])[0]
+    (variable,) = (v for v in unit.md.modelVariables if v.name == name)
+    return unit._fmu.getReal([variable.valueReference])[0]
 
 
 def _states(unit, prefix, n):
