@@ -9,7 +9,7 @@ Three tables, each with ratios against a baseline measured in the same run:
   output's max |FMU − ref| / max |ref| against scipy Radau (rtol 1e-10) of the same equations with
   the same held inputs (tests/zoh.py). The ratio column is µs/doStep over the 2-mode link's.
 * **instances**: N = 1, 10, 100 instances of the 2-mode link in one process, all stepped each
-  2 ms, as ``FmuUnit``s (each extracts and loads its own copy of the FMU's library) and as N
+  2 ms, as ``FmuUnit``s (sharing one extraction and library, cosim.core.fmu_extraction) and as N
   instances of one loaded library (fmpy's FMU2Slave); the ratio is the time of N over N × the
   time of one, per kind.
 
@@ -264,7 +264,7 @@ def main() -> None:
         rows = instances_rows(args.instances, steps, args.repeat, settings)
         one = next(r for r in rows if r["n"] == 1) if any(r["n"] == 1 for r in rows) else None
         print(f"\ninstances of flexible_link (2 modes) in one process, {steps} steps each: "
-              "FmuUnit (one extracted copy per unit) | fmpy, one library for all")
+              "FmuUnit (one shared extraction) | fmpy's FMU2Slave, one library for all")
         print(f"{'N':>4s} {'us/step':>10s} {'us/inst':>8s} {'ratio':>6s} | {'us/step':>10s} "
               f"{'us/inst':>8s} {'ratio':>6s}   (ratio: time of N / (N x time of 1))")
         for r in rows:
