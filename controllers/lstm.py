@@ -239,11 +239,11 @@ class LstmPredictor(Unit):
         except LstmInputError as exc:
             raise LstmInputError(f"unit {name!r} (lstm_predictor): {exc}") from None
         s = self.settings = settings_of(self.model)
-        self.period = s.decimate
+        self.period, self.window = s.decimate, s.window
         self.scale_e, self.scale_de = (float(v) for v in self.model["scale"])
         self.target_scale = float(self.model["target_scale"])
         torch = require_torch(f"unit {name!r} (lstm_predictor)")
-        self._no_grad = torch.no_grad
+        self._no_grad, self._set_threads = torch.no_grad, torch.set_num_threads
         # window rows twice over: samples i and i + W hold the same row, so the last W rows
         # are always the contiguous slice [head + 1, head + 1 + W) (no copy per sample)
         self.rows = torch.zeros((1, 2 * s.window, FEATURES), dtype=torch.float32)
@@ -259,6 +259,9 @@ class LstmPredictor(Unit):
                                  f"on {self.model['step']:g} s recordings, the run's step is "
                                  f"{dt:g} s")
         self.rows.zero_()
+        # one window of a small network gains nothing from threads; with torch's default (one
+        # per core) a busy machine made each evaluation 150 times slower (0.38 ms -> 58 ms)
+        self._set_threads(1)
         self.y[2] = self.settings.horizon * self.settings.decimate * dt
 
     def output(self, t: float, u: np.ndarray) -> np.ndarray:
@@ -266,7 +269,7 @@ class LstmPredictor(Unit):
         self.y[0] = self.y[1] = e
         if self.net is None:
             return self.y
-        w = self.settings.window
+        w = self.window
         row = self.rows[0]
         row[self.head, 0] = row[self.head + w, 0] = e / self.scale_e
         row[self.head, 1] = row[self.head + w, 1] = (u[1] - u[3]) / self.scale_de
@@ -278,7 +281,7 @@ class LstmPredictor(Unit):
     def advance(self, t: float, dt: float, u: np.ndarray) -> None:
         self.count += 1
         if self.net is not None:
-            self.head = (self.head + 1) % self.settings.window
+            self.head = (self.head + 1) % self.window
 
     def describe(self) -> dict:
         if self.model is None:
