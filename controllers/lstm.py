@@ -20,6 +20,7 @@ import pickle
 import time
 from dataclasses import dataclass
 from os import PathLike
+from pathlib import Path
 
 import numpy as np
 
@@ -183,6 +184,8 @@ def save(model: dict, path: str | PathLike) -> None:
 def load(path: str | PathLike) -> tuple[dict, object]:
     """(model dict, network in eval mode) from ``path`` (torch.load, weights_only=True)."""
     torch = require_torch(f"LSTM model {path}")
+    if not Path(path).is_file():
+        raise LstmInputError(f"{path}: model file does not exist")
     try:
         model = torch.load(path, weights_only=True)
         net = network(int(model["hidden"]))

@@ -141,6 +141,13 @@ def test_bad_input_is_one_line_naming_the_file_or_flag(trained, tmp_path, capsys
                                                                      "-o", out])
     assert "a.mcap: shorter than --window + --horizon decimated samples" in _error(
         capsys, ["train-lstm", d / "a.mcap", "-o", out, "--horizon", 1000])
+    with pytest.raises(ValueError, match=r"unit 'p' \(lstm_predictor\): .*none.pt: model file "
+                                         "does not exist"):
+        unit_type("lstm_predictor").build("p", {"model": str(tmp_path / "none.pt")})
+    unit = unit_type("lstm_predictor").build("p", {"model": str(d / "model.pt")})
+    with pytest.raises(ValueError, match=r"unit 'p' \(lstm_predictor\): the model was trained "
+                                         r"on 0.002 s recordings, the run's step is 0.001 s"):
+        unit.reset(0.0, 0.001)
     bad_model = tmp_path / "bad.pt"
     bad_model.write_bytes(b"\0" * 64)
     with pytest.raises(ValueError, match=r"unit 'p' \(lstm_predictor\): .*bad.pt: not an LSTM "
