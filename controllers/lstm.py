@@ -23,6 +23,7 @@ from os import PathLike
 from pathlib import Path
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from cosim.core.params import Param
 from cosim.core.registry import register
@@ -103,7 +104,6 @@ def window_ends(n: int, settings: Settings, start: int = 0) -> np.ndarray:
 
 def windows(features: np.ndarray, ends: np.ndarray, window: int) -> np.ndarray:
     """(len(ends), W, 2) windows of ``features`` ending at ``ends``."""
-    from numpy.lib.stride_tricks import sliding_window_view
     return sliding_window_view(features, (window, FEATURES))[ends - window + 1, 0]
 
 

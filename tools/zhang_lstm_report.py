@@ -7,9 +7,11 @@ changed: training φ ∈ {0, π/2, π} with A = 1, 1, 1.2; held out (φ = π/3, 
 A = 0.8). Usage::
 
     .venv/bin/python tools/zhang_lstm_report.py [-o DIR] [--stop-time 20] [--epochs 300]
+        [--figure PNG]
 
 prints a Markdown table (RMSE [rad] over the whole run and over t >= 2 s) and the training's
-CPU time; the recordings and model.pt stay in DIR.
+CPU time; the recordings and model.pt stay in DIR. ``--figure``: Fig. 12's counterpart on the
+first held-out run (observed error, the LSTM's prediction, each predictor's error).
 """
 
 from __future__ import annotations
@@ -76,6 +78,35 @@ def held_out_rmse(model: dict, net, path: Path, train_paths: list[Path]) -> dict
     return out
 
 
+def figure(model: dict, net, path: Path, train_paths: list[Path], png: Path) -> None:
+    """Observed e and the LSTM's prediction of it made H samples earlier (top); |prediction
+    error| of the last value, the AR model and the LSTM (bottom, log scale)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from controllers.lstm import error_series, predict, settings_of
+    s = settings_of(model)
+    fits = [ar_windows(error_series(p)[0], s.window, s.horizon, s.decimate) for p in train_paths]
+    w = fit_ar(np.vstack([X for X, _ in fits]), np.concatenate([y for _, y in fits]))
+    e, e_dot, step = error_series(path)
+    X, y = ar_windows(e, s.window, s.horizon, s.decimate)
+    ends, lstm = predict(model, net, e, e_dot)
+    t = (ends + s.horizon) * s.decimate * step      # the time each prediction is for
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    top.plot(np.arange(len(e)) * step, e, label="observed e = q − x1d")
+    top.plot(t, lstm, "--", label=f"LSTM, predicted {s.horizon * s.decimate * step:g} s ahead")
+    top.set_ylabel("e [rad]")
+    top.legend()
+    for label, pred in (("last value", X[:, -1]), ("LSTM", lstm), ("linear AR", predict_ar(w, X))):
+        bottom.semilogy(t, np.abs(pred - y) + 1e-16, label=label)
+    bottom.set_ylabel("|prediction error| [rad]")
+    bottom.set_xlabel("t [s]")
+    bottom.legend()
+    fig.suptitle(f"held-out run {path.stem}: [zhang_adsc] Fig. 12 counterpart")
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+
+
 def main(argv=None) -> int:
     from controllers.lstm import Settings, load, save, train
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -83,6 +114,7 @@ def main(argv=None) -> int:
     p.add_argument("--stop-time", type=float, default=20.0)
     p.add_argument("--epochs", type=int, default=Settings.epochs)
     p.add_argument("--hidden", type=int, default=Settings.hidden)
+    p.add_argument("--figure", type=Path, help="PNG of the first held-out run")
     args = p.parse_args(argv)
     folder = Path(args.output)
     folder.mkdir(parents=True, exist_ok=True)
@@ -103,6 +135,8 @@ def main(argv=None) -> int:
             print(f"| {name} | {label} | {r['std ' + label]:.2e} | "
                   f"{r['last value ' + label]:.2e} | {r['AR ' + label]:.2e} | "
                   f"{r['LSTM ' + label]:.2e} |")
+    if args.figure:
+        figure(model, net, paths[next(iter(HELD_OUT))], train_paths, args.figure)
     return 0
 
 
