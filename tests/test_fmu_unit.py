@@ -1,8 +1,9 @@
-"""FmuUnit's life cycle: extracted once per unit and reset in place (sweeps reset thousands of
+"""FmuUnit's life cycle: extracted once per FMU file (its units share it) and reset in place (sweeps reset thousands of
 times), its folder removed at close and on every failure; an FMU whose binary is corrupt is a
 clear error that leaves the working directory alone; a file that is no FMU is one line."""
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -38,8 +39,16 @@ def _simulate(unit: FmuUnit, steps: int = 300) -> np.ndarray:
 
 
 @pytest.mark.parametrize("version", [2, 3])
+def _own_copy(fmu: Path, folder: Path) -> Path:
+    """A copy of ``fmu`` that no other unit of the session loads (units of one FMU file share
+    one extraction, which another test's open unit may hold)."""
+    own = folder / f"own-{fmu.name}"
+    shutil.copyfile(fmu, own)
+    return own
+
+
 def test_reset_reuses_the_extracted_fmu_and_starts_over(plant_fmus, private_tmp, version):
-    fmu = plant_fmus("flexible_joint", version)
+    fmu = _own_copy(plant_fmus("flexible_joint", version), private_tmp.parent)
     unit = FmuUnit("plant", fmu, {"K": 20.0})
     first = _simulate(unit)
     (folder,) = private_tmp.iterdir()
@@ -59,6 +68,7 @@ def test_units_of_one_fmu_file_share_one_extraction_until_the_last_closes(
         flexible_joint_fmu, private_tmp, tmp_path):
     """N units of one FMU file load one copy of its library (instances side by side, each its
     own state); an FMU that can be instantiated only once per process gets a copy per unit."""
+    flexible_joint_fmu = _own_copy(flexible_joint_fmu, tmp_path)
     reference = _simulate(FmuUnit("alone", flexible_joint_fmu, {"K": 20.0}))
     units = [FmuUnit(f"plant{i}", flexible_joint_fmu, {"K": 20.0 + i}) for i in range(3)]
     for u in units:
