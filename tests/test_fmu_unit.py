@@ -1,5 +1,5 @@
-"""FmuUnit's life cycle: extracted once per FMU file (its units share it) and reset in place (sweeps reset thousands of
-times), its folder removed at close and on every failure; an FMU whose binary is corrupt is a
+"""FmuUnit's life cycle: extracted once per FMU file (its units share it) and reset in place
+(sweeps reset thousands of times), its folder removed at close and on every failure; an FMU whose binary is corrupt is a
 clear error that leaves the working directory alone; a file that is no FMU is one line."""
 
 import os
@@ -38,7 +38,6 @@ def _simulate(unit: FmuUnit, steps: int = 300) -> np.ndarray:
     return np.array(rows)
 
 
-@pytest.mark.parametrize("version", [2, 3])
 def _own_copy(fmu: Path, folder: Path) -> Path:
     """A copy of ``fmu`` that no other unit of the session loads (units of one FMU file share
     one extraction, which another test's open unit may hold)."""
@@ -47,6 +46,7 @@ def _own_copy(fmu: Path, folder: Path) -> Path:
     return own
 
 
+@pytest.mark.parametrize("version", [2, 3])
 def test_reset_reuses_the_extracted_fmu_and_starts_over(plant_fmus, private_tmp, version):
     fmu = _own_copy(plant_fmus("flexible_joint", version), private_tmp.parent)
     unit = FmuUnit("plant", fmu, {"K": 20.0})
