@@ -1,6 +1,7 @@
 """FmuUnit's life cycle: extracted once per FMU file (its units share it) and reset in place
-(sweeps reset thousands of times), its folder removed at close and on every failure; an FMU whose binary is corrupt is a
-clear error that leaves the working directory alone; a file that is no FMU is one line."""
+(sweeps reset thousands of times), its folder removed at close and on every failure; an FMU
+whose binary is corrupt is a clear error that leaves the working directory alone; a file that
+is no FMU is one line."""
 
 import os
 import shutil
