@@ -320,14 +320,29 @@ def test_bad_solver_keys_are_one_line(tmp_path, oscillator, keys, message):
 
 def co_simulation_only(fmu: Path, folder: Path) -> Path:
     """A copy of ``fmu`` whose modelDescription.xml declares no ModelExchange element."""
+    return _without(fmu, folder, b"ModelExchange")
+
+
+def _without(fmu: Path, folder: Path, element: bytes) -> Path:
+    """A copy of ``fmu`` whose modelDescription.xml lacks the interface ``element``."""
     out = folder / fmu.name
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w") as dst:
         for item in src.infolist():
             data = src.read(item)
             if item.filename == "modelDescription.xml":
-                data = re.sub(rb"<ModelExchange .*?</ModelExchange>", b"", data, flags=re.S)
+                data = re.sub(rb"<%s [^>]*/>|<%s .*?</%s>" % (element, element, element), b"",
+                              data, flags=re.S)
             dst.writestr(item, data)
     return out
+
+
+def test_validate_smoke_tests_a_model_exchange_only_fmu(tmp_path, built_test_fmu):
+    """`flexcosim validate` steps an FMU without co-simulation as model exchange; a terminating
+    FMU is no problem."""
+    from cosim.core.validation import validate
+    fmu = _without(built_test_fmu("bouncing_ball", 3), tmp_path, b"CoSimulation")
+    assert b"CoSimulation" not in zipfile.ZipFile(fmu).read("modelDescription.xml")
+    assert validate(fmu) == []
 
 
 def test_a_plant_fmu_as_model_exchange_matches_fmpy(tmp_path, flexible_joint_fmu):

@@ -1,6 +1,7 @@
 """``validate(path)``: is an FMU file usable by the master? fmpy's validation of the archive and
-its modelDescription.xml, then a smoke test through :class:`cosim.core.fmu_unit.FmuUnit`
-(instantiate, initialize, a few steps with the inputs at their defaults)."""
+its modelDescription.xml, then a smoke test through the unit the master would make of it
+(cosim.core.fmu_me.fmu_unit: co-simulation if the FMU has it, else model exchange; instantiate,
+initialize, a few steps with the inputs at their defaults; a requested termination is fine)."""
 
 from __future__ import annotations
 
@@ -19,7 +20,9 @@ def validate(path: str | Path) -> list[str]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"FMU file {str(path)!r} does not exist")
-    from cosim.core.fmu_unit import FmuUnit, read_description
+    from cosim.core.fmu_me import fmu_unit
+    from cosim.core.fmu_unit import read_description
+    from cosim.core.unit import Terminated
     read_description(path)  # FmuFileError (bad input) for a file that is no FMU at all
     from fmpy.validation import validate_fmu
     try:
@@ -30,11 +33,15 @@ def validate(path: str | Path) -> list[str]:
         return problems
     import numpy as np
     try:
-        unit = FmuUnit("smoke", path)
-        unit.reset(0.0, DEFAULT_STEP)
-        for k in range(SMOKE_STEPS):
-            unit.advance(k * DEFAULT_STEP, DEFAULT_STEP, np.asarray(unit.input_defaults))
-        unit.close()
+        unit = fmu_unit("smoke", path)
+        try:
+            unit.reset(0.0, DEFAULT_STEP)
+            for k in range(SMOKE_STEPS):
+                unit.advance(k * DEFAULT_STEP, DEFAULT_STEP, np.asarray(unit.input_defaults))
+        except Terminated:
+            pass  # the FMU ended its simulation: a valid ending
+        finally:
+            unit.close()
     except Exception as exc:  # report, don't crash: this is a validator
         problems.append(f"smoke test: {exc}")
     return problems
