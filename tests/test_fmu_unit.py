@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.core.fmu_unit import FmuError, FmuFileError, FmuUnit
+from cosim.core.fmu_extraction import FmuFileError
+from cosim.core.fmu_unit import FmuError, FmuUnit
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 0.002

@@ -1,6 +1,8 @@
-"""Extracted FMU files: one temporary folder per FMU file for all the units of this process that
-load it, so N instances share one copy of its shared library (as N instances of one fmpy
-extraction do), removed when the last unit releases it. An FMU that declares
+"""FMU files: the model description, read with an error naming the file
+(:func:`read_description`), and the extracted folders (:func:`checkout`): one temporary folder
+per FMU file for all the units of this process that load it, so N instances share one copy of
+its shared library (as N instances of one fmpy extraction do), removed when the last unit
+releases it. An FMU that declares
 ``canBeInstantiatedOnlyOncePerProcess`` gets a folder per unit: each copy of its library is
 loaded apart, with its own globals."""
 
@@ -12,8 +14,28 @@ import zipfile
 from pathlib import Path
 from typing import Callable
 
+from fmpy import read_model_description
+
 #: {(resolved path, mtime ns, size): [folder, units holding it]}
 _SHARED: dict[tuple[str, int, int], list] = {}
+
+
+class FmuFileError(ValueError):
+    """A file that is not a readable FMU (bad input); the message names it."""
+
+
+def read_description(path: str | Path, unit: str | None = None):
+    """fmpy's model description of the FMU at ``path``; FmuFileError (naming the file and,
+    given, the unit) if the file is no zip archive or has no readable modelDescription.xml."""
+    prefix = f"unit {unit!r}: " if unit else ""
+    if not zipfile.is_zipfile(path):
+        raise FmuFileError(f"{prefix}{path} is not an FMU: not a zip archive (empty or "
+                           "truncated?)")
+    try:
+        return read_model_description(str(path))
+    except Exception as exc:  # fmpy raises plain Exception, lxml its own, zipfile BadZipFile
+        raise FmuFileError(f"{prefix}{path}: cannot read its modelDescription.xml: "
+                           f"{exc}") from None
 
 
 class ExtractionError(RuntimeError):

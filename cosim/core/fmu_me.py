@@ -32,7 +32,8 @@ from fmpy.fmi2 import FMU2Model
 from fmpy.fmi3 import FMU3Model
 
 from cosim.core import schema
-from cosim.core.fmu_unit import FmuError, FmuUnit, read_description
+from cosim.core.fmu_extraction import read_description
+from cosim.core.fmu_unit import FmuError, FmuUnit
 from cosim.core.me_solvers import make_solver
 from cosim.core.params import ParamError
 

@@ -90,9 +90,7 @@ class PortGroup:
     def bind(self, dll: ctypes.CDLL, component: ctypes.c_void_p, action: str) -> None:
         """The raw ``fmi?{action}{suffix}`` of ``dll`` and its argument tuple (``action``:
         "Get" or "Set")."""
-        fn = dll._FuncPtr((f"fmi{3 if self.fmi3 else 2}{action}{self.suffix}", dll))
-        fn.restype = ctypes.c_int
-        self.fn = fn
+        self.fn = raw_function(dll, f"fmi{3 if self.fmi3 else 2}{action}{self.suffix}")
         self.args = (component, self.vr, self.n, self.values, *((self.n,) if self.fmi3 else ()))
 
 
@@ -139,3 +137,27 @@ def get_groups(groups: list[PortGroup], y: np.ndarray, unit: str) -> int:
             check_exact(unit, g.ports, g.types, g.view.tolist())
         np.put(y, g.positions, g.scratch, mode="clip")
     return status
+
+
+def feedthrough(md, has_inputs: bool) -> bool:
+    """Whether an output depends on an input, by the ModelStructure (an output without
+    ``dependencies`` depends on every known, inputs included)."""
+    return has_inputs and any(
+        u.dependencies is None or any(d.causality == "input" for d in u.dependencies)
+        for u in md.outputs)
+
+
+def raw_function(dll: ctypes.CDLL, name: str):
+    """``name`` from ``dll`` as a ctypes function without argtypes, returning int."""
+    fn = dll._FuncPtr((name, dll))
+    fn.restype = ctypes.c_int
+    return fn
+
+
+def float64_buffers(vrs: list[int]):
+    """ctypes value-reference array, ctypes double array, numpy view of the doubles."""
+    n = len(vrs)
+    vr = (ctypes.c_uint * max(n, 1))(*vrs)
+    buf = (ctypes.c_double * max(n, 1))()
+    view = np.ctypeslib.as_array(buf)[:n]
+    return vr, buf, view

@@ -24,13 +24,11 @@ import hashlib
 import itertools
 import os
 import weakref
-import zipfile
 from collections import deque
 from pathlib import Path
 
 import fmpy
 import numpy as np
-from fmpy import read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Terminated)
 from fmpy.fmi3 import FMU3Slave
@@ -38,8 +36,9 @@ from fmpy import calloc, free
 from fmpy.fmi1 import FMICallException
 
 from cosim.core import fmu_extraction as extraction, port_types
-from cosim.core.fmu_ports import (fmi_suffix, get_groups, groups, port_variables, set_groups,
-                                  start_value)
+from cosim.core.fmu_extraction import read_description
+from cosim.core.fmu_ports import (feedthrough, float64_buffers, fmi_suffix, get_groups, groups,
+                                  port_variables, raw_function, set_groups, start_value)
 from cosim.core.native import NativeUnit
 from cosim.core.unit import Terminated, Unit
 
@@ -66,24 +65,6 @@ _FMI2_LOGGER = fmi2CallbackLoggerTYPE(_fmi2_log)
 
 class FmuError(RuntimeError):
     """An FMU call failed; the message names the unit, the call and the FMU's own log lines."""
-
-
-class FmuFileError(ValueError):
-    """A file that is not a readable FMU (bad input); the message names it."""
-
-
-def read_description(path: str | Path, unit: str | None = None):
-    """fmpy's model description of the FMU at ``path``; FmuFileError (naming the file and,
-    given, the unit) if the file is no zip archive or has no readable modelDescription.xml."""
-    prefix = f"unit {unit!r}: " if unit else ""
-    if not zipfile.is_zipfile(path):
-        raise FmuFileError(f"{prefix}{path} is not an FMU: not a zip archive (empty or "
-                           "truncated?)")
-    try:
-        return read_model_description(str(path))
-    except Exception as exc:  # fmpy raises plain Exception, lxml its own, zipfile BadZipFile
-        raise FmuFileError(f"{prefix}{path}: cannot read its modelDescription.xml: "
-                           f"{exc}") from None
 
 
 class FmuUnit(Unit):
@@ -131,7 +112,7 @@ class FmuUnit(Unit):
                                                                f"{v.name!r} start value"))
             for v, kind in zip(ins, self.input_types))
         self._n_in, self._n_out = len(ins), len(outs)
-        self.feedthrough = _feedthrough(self.md, bool(ins))
+        self.feedthrough = feedthrough(self.md, bool(ins))
         self._variables = by_name
         self.parameters = dict(parameters or {})
         for pname, value in self.parameters.items():
@@ -145,11 +126,11 @@ class FmuUnit(Unit):
         # another is split into type groups, and the System gathers into a float64 array
         in_vrs, out_vrs = [v.valueReference for v in ins], [v.valueReference for v in outs]
         self._in_groups = self._out_groups = None
-        self._in_vr, self._in_buf, self.input_buffer = _buffers(in_vrs)
+        self._in_vr, self._in_buf, self.input_buffer = float64_buffers(in_vrs)
         if any(t != port_types.FLOAT64 for t in self.input_types):
             self._in_groups = groups(self.fmi_version, self.input_types, in_vrs, self.inputs)
             self.input_buffer = np.zeros(self._n_in)
-        self._out_vr, out_buf, y = _buffers(out_vrs)
+        self._out_vr, out_buf, y = float64_buffers(out_vrs)
         self._out_keep = out_buf  # y is a view of it until bind_outputs
         if any(t != port_types.FLOAT64 for t in self.output_types):
             self._out_groups = groups(self.fmi_version, self.output_types, out_vrs,
@@ -243,7 +224,7 @@ class FmuUnit(Unit):
         # arguments converted once (fmpy's wrapper and argtypes checks cost ~0.4 us a call);
         # any status above Warning raises FmuError.
         self._set_real, self._get_real = (
-            _raw_function(self._fmu.dll, name) for name in _IO_FUNCTIONS[self.fmi_version])
+            raw_function(self._fmu.dll, name) for name in _IO_FUNCTIONS[self.fmi_version])
         self._c_comp = ctypes.c_void_p(self._comp)
         self._c_n_in, self._c_n_out = ctypes.c_size_t(self._n_in), ctypes.c_size_t(self._n_out)
         # argument lists after (instance, vr, n, values): FMI 3 adds nValues
@@ -258,7 +239,7 @@ class FmuUnit(Unit):
         """The raw doStep and its argument tail after (instance, t, h): FMI 2
         noSetFMUStatePriorToCurrentPoint, FMI 3 that and four outputs."""
         fmi3 = self.fmi_version == "3.0"
-        self._do_step = _raw_function(self._fmu.dll, "fmi3DoStep" if fmi3 else "fmi2DoStep")
+        self._do_step = raw_function(self._fmu.dll, "fmi3DoStep" if fmi3 else "fmi2DoStep")
         self._step_flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), c_double())
         self._step_tail = ((ctypes.c_bool(True), *map(ctypes.byref, self._step_flags)) if fmi3
                            else (1,))
@@ -453,27 +434,3 @@ class FmuUnit(Unit):
         digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
         return {"fmu": str(self.path), "sha256": digest, "guid": self.md.guid,
                 "model": self.md.modelName, "parameters": self.parameters}
-
-
-def _feedthrough(md, has_inputs: bool) -> bool:
-    """Whether an output depends on an input, by the ModelStructure (an output without
-    ``dependencies`` depends on every known, inputs included)."""
-    return has_inputs and any(
-        u.dependencies is None or any(d.causality == "input" for d in u.dependencies)
-        for u in md.outputs)
-
-
-def _raw_function(dll: ctypes.CDLL, name: str):
-    """``name`` from ``dll`` as a ctypes function without argtypes, returning int."""
-    fn = dll._FuncPtr((name, dll))
-    fn.restype = ctypes.c_int
-    return fn
-
-
-def _buffers(vrs: list[int]):
-    """ctypes value-reference array, ctypes double array, numpy view of the doubles."""
-    n = len(vrs)
-    vr = (ctypes.c_uint * max(n, 1))(*vrs)
-    buf = (ctypes.c_double * max(n, 1))()
-    view = np.ctypeslib.as_array(buf)[:n]
-    return vr, buf, view

@@ -286,6 +286,11 @@ def _check_fmu_parameters(path: Path, key: str, fmu: Path, params: dict) -> None
             raise ScenarioError(path, f"{key}.parameters.{pname}",
                                 f"FMU {fmu.name} has no parameter {pname!r}; "
                                 f"expected one of {list(declared)}")
+        if declared[pname].dimensions:
+            raise ScenarioError(path, f"{key}.parameters.{pname}",
+                                f"FMU {fmu.name}: {pname!r} is an FMI 3 array parameter; "
+                                "array parameters are not supported (only their start "
+                                "values are used)")
         try:
             port_types.check_value(value, port_types.fmi_type(declared[pname], md.fmiVersion,
                                                               key), "value")

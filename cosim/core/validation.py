@@ -15,13 +15,13 @@ SMOKE_STEPS = 10  # steps of DEFAULT_STEP in the smoke test
 
 def validate(path: str | Path) -> list[str]:
     """The problems found, one sentence each (empty: valid). FileNotFoundError if there is
-    no such file, cosim.core.fmu_unit.FmuFileError if it is no FMU (not a zip archive, no
+    no such file, cosim.core.fmu_extraction.FmuFileError if it is no FMU (not a zip archive, no
     readable modelDescription.xml)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"FMU file {str(path)!r} does not exist")
     from cosim.core.fmu_me import fmu_unit
-    from cosim.core.fmu_unit import read_description
+    from cosim.core.fmu_extraction import read_description
     from cosim.core.unit import Terminated
     read_description(path)  # FmuFileError (bad input) for a file that is no FMU at all
     from fmpy.validation import validate_fmu
